@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.16)
+project(rgbdvo VERSION 0.1.0 LANGUAGES CXX)
+
+# rgbdvo: RGB-D visual odometry that tunes itself. One library per folder:
+#   core/    VO + trajectory metrics (Eigen, OpenCV only; no threads, no I/O beyond metrics)
+#   config/  YAML loading of camera and parameters (yaml-cpp)
+#   drivers/ frame sources (TUM replay, synthetic bench, OpenNI2)
+#   tuner/   off-line and on-line parameter search
+#   lcm/     the .lcm types (lcm-gen at build time) and the publishing side
+#   tools/   the runtime loop, CLI commands and the `rgbdvo` executable, benchmarks
+#   tests/   Catch2 v2 through ctest
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RGBDVO_NATIVE "Compile with -march=native (the binary then runs only on CPUs like this one)" OFF)
+option(RGBDVO_WITH_LCM "Build LCM publishing, the runtime sinks and `rgbdvo listen`" ON)
+option(RGBDVO_WITH_OPENNI2 "Build the OpenNI2 frame source" ON)
+option(RGBDVO_BUILD_TESTS "Build the Catch2 test suite" ON)
+option(RGBDVO_BUILD_BENCH "Build benchmarks (needs opencv contrib rgbd)" ON)
+
+if(RGBDVO_NATIVE)
+  add_compile_options(-march=native)
+endif()
+add_compile_options(-Wall -Wextra)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(OpenCV 4 REQUIRED COMPONENTS core imgproc imgcodecs features2d calib3d)
+find_package(yaml-cpp REQUIRED)
+find_package(PkgConfig REQUIRED)
+
+if(RGBDVO_WITH_LCM)
+  pkg_check_modules(LCM REQUIRED IMPORTED_TARGET lcm)
+  find_program(LCM_GEN lcm-gen REQUIRED)
+endif()
+if(RGBDVO_WITH_OPENNI2)
+  find_path(OPENNI2_INCLUDE_DIR OpenNI.h PATH_SUFFIXES openni2)
+  find_library(OPENNI2_LIBRARY OpenNI2)
+  if(NOT OPENNI2_INCLUDE_DIR OR NOT OPENNI2_LIBRARY)
+    message(WARNING "OpenNI2 not found: building without the openni2 source")
+    set(RGBDVO_WITH_OPENNI2 OFF)
+  endif()
+endif()
+
+# Headers are included as "core/x.hpp", "drivers/x.hpp", ... from the top of the tree.
+include_directories(${CMAKE_SOURCE_DIR})
+
+add_subdirectory(core)
+add_subdirectory(config)
+add_subdirectory(drivers)
+add_subdirectory(tuner)
+if(RGBDVO_WITH_LCM)
+  add_subdirectory(lcm)
+endif()
+add_subdirectory(tools)
+if(RGBDVO_BUILD_TESTS)
+  find_package(Catch2 REQUIRED)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

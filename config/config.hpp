@@ -1,0 +1,62 @@
+/// YAML loading of the camera, the VO parameters and the run settings.
+///
+/// Errors name the file, the line, the key, the value and the rule:
+///   "op.yaml:3: gamma_o1 = 1.3: must be in [0.05, 0.99]"
+///   "op.yaml:5: unknown key 'tau' (known: d_e1_m, gamma_o1, ...)"
+#pragma once
+
+#include "core/camera.hpp"
+#include "core/params.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace rgbdvo {
+
+struct ConfigError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// A parameters file: a flat map of paramTable() keys (or such a map under a `params:` key).
+/// Keys absent from the file keep their value in `base`. Throws ConfigError.
+VoParams loadParamsFile(const std::string& path, const VoParams& base = VoParams{});
+
+/// "manual", "op1", "op2" (the paper's Table 2) or a YAML file path.
+VoParams resolveParams(const std::string& name_or_file, const VoParams& base = VoParams{});
+
+/// A camera file: `preset: NAME` and/or fx, fy, cx, cy, width, height, depth_scale,
+/// distortion: [k1, k2, p1, p2, k3] (or the same under a `camera:` key). Throws ConfigError.
+CameraIntrinsics loadCameraFile(const std::string& path);
+
+/// Settings of `rgbdvo run` from a YAML config (see config/rgbdvo.yaml for every key).
+struct RunConfig {
+  std::string source;            ///< "tum:DIR", "synth:NAME", "openni2:..." ("" = from CLI)
+  bool has_camera = false;       ///< camera given in the file (else the source's own)
+  CameraIntrinsics camera;
+  VoParams params;               ///< `params:` section, or `params: op2` / a file path
+  // runtime
+  int queue_capacity = 4;        ///< frames buffered between capture and VO; full: drop the oldest
+  bool realtime = false;         ///< pace replay at the recorded rate
+  // lcm
+  std::string lcm_url;           ///< "" = no LCM publishing
+  std::string pose_channel = "RGBDVO_POSE";
+  std::string odometry_channel = "RGBDVO_ODOMETRY";
+  std::string tuning_channel = "RGBDVO_TUNING";
+  // on-line tuner (issue: on-line tuning); keys under `online_tuner:`
+  bool online_enabled = false;
+  int online_trigger_survivors = 50;   ///< trigger when fewer survive both RANSAC loops
+  int online_window = 10;              ///< frames in the tuning window
+  double online_budget_ms = 1000;      ///< time budget of one job
+  double online_cooldown_s = 2.0;      ///< no new job until this long after the last ended
+  int online_threads = 1;              ///< tuner worker threads
+  int online_particles = 12;
+  int online_iterations = 5;
+};
+
+/// Throws ConfigError. Relative paths inside the file resolve against the file's folder.
+RunConfig loadRunConfig(const std::string& path);
+
+/// Directory of the shipped config files (config/ in the source tree).
+std::string configDir();
+
+}  // namespace rgbdvo

@@ -1,0 +1,23 @@
+# rgbdvo run configuration: every key, with its default. `rgbdvo run --config FILE`;
+# command-line options override the file.
+source: synth:textured          # tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
+camera: ros_default             # a preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or a map:
+#camera: {preset: tum_fr1, depth_scale: 5000, distortion: [0, 0, 0, 0, 0]}
+params: op2                     # manual | op1 | op2 | a YAML file | a map of parameter: value
+runtime:
+  queue_capacity: 4             # frames between capture and VO; when full the oldest is dropped
+  realtime: false               # pace replay at the recorded rate
+lcm:
+  url: ""                       # "" = off; memq:// (in-process), udpm://239.255.76.67:7667?ttl=0
+  pose_channel: RGBDVO_POSE
+  odometry_channel: RGBDVO_ODOMETRY
+  tuning_channel: RGBDVO_TUNING
+online_tuner:
+  enabled: false
+  trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops
+  window: 10                    # recent frames a job evaluates on
+  budget_ms: 1000               # a job's time budget; the best found by then is applied
+  cooldown_s: 2.0               # no new job until this long after the last one ended
+  threads: 1                    # tuner workers (on a 2-core robot the VO keeps one core)
+  particles: 12
+  iterations: 5

@@ -1,0 +1,52 @@
+#include "core/camera.hpp"
+
+#include <sstream>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+bool CameraIntrinsics::hasDistortion() const {
+  for (double d : distortion)
+    if (d != 0.0) return true;
+  return false;
+}
+
+std::string CameraIntrinsics::validate() const {
+  std::ostringstream os;
+  if (!(fx > 0)) os << "camera.fx = " << fx << ": must be > 0";
+  else if (!(fy > 0)) os << "camera.fy = " << fy << ": must be > 0";
+  else if (width <= 0 || width > 8192) os << "camera.width = " << width << ": must be in [1, 8192]";
+  else if (height <= 0 || height > 8192) os << "camera.height = " << height << ": must be in [1, 8192]";
+  else if (!(cx >= 0 && cx < width)) os << "camera.cx = " << cx << ": must be in [0, width)";
+  else if (!(cy >= 0 && cy < height)) os << "camera.cy = " << cy << ": must be in [0, height)";
+  else if (!(depth_scale > 0)) os << "camera.depth_scale = " << depth_scale << ": must be > 0 (raw units per metre)";
+  return os.str();
+}
+
+std::vector<std::string> CameraIntrinsics::presetNames() {
+  return {"ros_default", "tum_fr1", "tum_fr2", "tum_fr3"};
+}
+
+CameraIntrinsics CameraIntrinsics::preset(const std::string& name) {
+  CameraIntrinsics c;  // defaults are the ROS default
+  if (name == "ros_default") return c;
+  if (name == "tum_fr1") {
+    c.fx = 517.3; c.fy = 516.5; c.cx = 318.6; c.cy = 255.3;
+    c.distortion = {0.2624, -0.9531, -0.0054, 0.0026, 1.1633};
+    return c;
+  }
+  if (name == "tum_fr2") {
+    c.fx = 520.9; c.fy = 521.0; c.cx = 325.1; c.cy = 249.7;
+    c.distortion = {0.2312, -0.7849, -0.0033, -0.0001, 0.9172};
+    return c;
+  }
+  if (name == "tum_fr3") {
+    c.fx = 535.4; c.fy = 539.2; c.cx = 320.1; c.cy = 247.6;
+    return c;
+  }
+  std::string known;
+  for (const auto& n : presetNames()) known += (known.empty() ? "" : ", ") + n;
+  throw std::invalid_argument("camera preset '" + name + "': unknown, expected one of " + known);
+}
+
+}  // namespace rgbdvo

@@ -1,0 +1,71 @@
+/// AKAZE keypoints with valid depth, back-projected to 3-D, and cross-checked matching.
+///
+/// These are the theta-independent stages the tuner caches: detect once at the lowest tau_A of
+/// its search box, then `selectByResponse` gives each candidate the keypoints whose response
+/// passes its tau_A, and `DistanceTable` reuses descriptor distances across candidates.
+#pragma once
+
+#include "core/camera.hpp"
+#include "core/frame.hpp"
+#include "core/params.hpp"
+
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+#include <cstdint>
+#include <vector>
+
+namespace rgbdvo {
+
+/// Keypoints of one frame that have valid depth.
+struct FrameFeatures {
+  uint64_t seq = 0;
+  int64_t utime = 0;
+  double tau_a = 0;                        ///< threshold these keypoints passed
+  std::vector<cv::KeyPoint> keypoints;     ///< with valid depth, in detection order
+  cv::Mat descriptors;                     ///< CV_8UC1, one 61-byte AKAZE row per keypoint
+  std::vector<Eigen::Vector3d> points;     ///< camera frame, metres (T_cam_point)
+  std::vector<int> source_index;           ///< index into the set this was selected from (identity when fresh)
+  std::vector<float> detected_response;    ///< responses of all detected keypoints (before depth filter)
+  int n_detected = 0;                      ///< detected at tau_a, before the depth filter
+  double detect_ms = 0, depth_ms = 0;      ///< stage times of the detection that produced the set
+
+  int size() const { return static_cast<int>(keypoints.size()); }
+};
+
+/// Detects and describes AKAZE keypoints at `p.tau_a`, keeps those with valid depth (inside
+/// [min_depth_m, max_depth_m], 3x3 neighbourhood complete and spanning at most max_depth_step_m)
+/// and back-projects them. Precondition: validateFrame(f) is empty.
+FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p);
+
+/// The subset of `all` whose response is >= tau_a, in the same order (source_index set).
+/// Equals extractFeatures at tau_a up to AKAZE's non-maximum suppression (see tests).
+FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a);
+
+/// A cross-checked descriptor match: prev keypoint index, cur keypoint index, Hamming distance.
+struct Match {
+  int prev = -1;
+  int cur = -1;
+  int distance = 0;
+};
+
+/// Brute-force Hamming matching with cross-check (mutual nearest neighbours; ties go to the
+/// lowest index), dropping matches with distance > max_hamming.
+std::vector<Match> crossCheckMatch(const FrameFeatures& prev, const FrameFeatures& cur, int max_hamming);
+
+/// All Hamming distances between two feature sets, computed once and reused for any pair of
+/// subsets given by selectByResponse (via source_index). crossCheckMatch on subsets selected
+/// from the sets the table was built on gives exactly the same matches.
+class DistanceTable {
+ public:
+  DistanceTable() = default;
+  DistanceTable(const FrameFeatures& prev_all, const FrameFeatures& cur_all);
+  std::vector<Match> crossCheckMatch(const FrameFeatures& prev_sub, const FrameFeatures& cur_sub, int max_hamming) const;
+  int rows() const { return rows_; }
+  int cols() const { return cols_; }
+
+ private:
+  int rows_ = 0, cols_ = 0;
+  std::vector<uint16_t> dist_;  // rows_ x cols_
+};
+
+}  // namespace rgbdvo

@@ -1,0 +1,121 @@
+/// Frame-to-frame RGB-D visual odometry after Kostusiak & Skrzypczynski (JAMRIS 2019), sec. 2.
+///
+/// Per frame: AKAZE keypoints with valid depth -> cross-checked matching against the reference
+/// (previous good) frame -> RANSAC loop 1 (d_E1, Gamma_o1) on all matches -> RANSAC loop 2
+/// (d_E2, Gamma_o2) on loop 1's survivors -> final Kabsch on loop 2's survivors ->
+/// T_world_cur = T_world_ref * T_ref_cur.
+///
+/// A frame that fails (too few keypoints, matches or inliers) does not stop the stream: its
+/// pose is held at the reference's pose (T_prev_cur = identity) and its status says why. The
+/// reference is kept, so the next frame is matched against the last good frame and the motion
+/// across the failed one is recovered. After `max_failed_streak` failures in a row the
+/// reference is replaced by the newest frame with features (pose continuity is then lost and
+/// the result's `reference_reset` says so).
+///
+/// Single-threaded, no I/O. Deterministic: frame seq s uses an RNG seeded with hash(seed, s),
+/// so the same frames and parameters give the same trajectory bit for bit.
+#pragma once
+
+#include "core/camera.hpp"
+#include "core/features.hpp"
+#include "core/frame.hpp"
+#include "core/params.hpp"
+
+#include <Eigen/Geometry>
+#include <functional>
+#include <optional>
+#include <string>
+
+namespace rgbdvo {
+
+/// Per-frame outcome, fovis-style.
+enum class VoStatus {
+  kSuccess = 0,             ///< motion estimated
+  kFirstFrame,              ///< no reference yet: pose is the origin (or the initial pose)
+  kInsufficientFeatures,    ///< fewer than min_inliers keypoints with valid depth
+  kInsufficientMatches,     ///< fewer than min_inliers cross-checked matches
+  kRansacFailed,            ///< no candidate reached Gamma_o within the allowed raises, or too few survivors
+  kBadFrame,                ///< the frame failed validateFrame (wrong type/size); skipped
+};
+const char* toString(VoStatus s);
+
+/// Per-stage wall time of one frame, milliseconds.
+struct StageTimesMs {
+  double detect = 0;   ///< AKAZE detection + description
+  double depth = 0;    ///< depth check and back-projection
+  double match = 0;    ///< cross-checked Hamming matching
+  double ransac1 = 0;  ///< RANSAC loop 1
+  double ransac2 = 0;  ///< RANSAC loop 2
+  double refine = 0;   ///< final Kabsch
+  double total = 0;
+};
+
+struct FrameResult {
+  uint64_t seq = 0;
+  int64_t utime = 0;
+  VoStatus status = VoStatus::kFirstFrame;
+  std::string reason;       ///< human-readable detail when status != kSuccess
+  int n_detected = 0;       ///< AKAZE keypoints above tau_a
+  int n_with_depth = 0;     ///< of those, with valid depth
+  int n_matched = 0;        ///< cross-checked matches with the reference
+  int n_loop1 = 0;          ///< survivors of RANSAC loop 1
+  int n_loop2 = 0;          ///< survivors of RANSAC loop 2 (used by the final Kabsch)
+  double d_e1_used_m = 0;   ///< loop 1 threshold after raises, metres
+  double d_e2_used_m = 0;   ///< loop 2 threshold after raises, metres
+  int raises1 = 0, raises2 = 0;
+  double residual_rms_m = 0;  ///< RMS of final-Kabsch residuals over loop-2 survivors, metres
+  bool reference_reset = false;
+  uint64_t ref_seq = 0;     ///< seq of the reference frame matched against
+  int params_version = 0;   ///< which parameter set was in force (incremented by setParams)
+  Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
+  Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose
+  StageTimesMs times;
+
+  /// Survivors of both RANSAC loops: the on-line tuner's trigger counts these.
+  int survivors() const { return n_loop2; }
+};
+
+class Odometry {
+ public:
+  /// Optional replacement for brute-force matching (the tuner's cached distance table).
+  using Matcher = std::function<std::vector<Match>(const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming)>;
+
+  /// Throws std::invalid_argument when the camera or params fail validation.
+  Odometry(const CameraIntrinsics& cam, const VoParams& params);
+
+  /// Runs the whole pipeline on a frame.
+  FrameResult process(const Frame& f);
+  /// Runs the pipeline from precomputed features (detection stage skipped; the cache path).
+  FrameResult processFeatures(FrameFeatures features);
+
+  /// New parameters take effect from the next frame. Throws std::invalid_argument if invalid.
+  void setParams(const VoParams& p);
+  const VoParams& params() const { return params_; }
+  int paramsVersion() const { return params_version_; }
+  const CameraIntrinsics& camera() const { return cam_; }
+
+  void setMatcher(Matcher m) { matcher_ = std::move(m); }
+  void setInitialPose(const Eigen::Isometry3d& T_world_cam) { T_world_ref_ = T_world_cam; }
+
+  /// Features of the frame the next frame is matched against (nullptr before the first).
+  const FrameFeatures* reference() const { return ref_ ? &*ref_ : nullptr; }
+  const Eigen::Isometry3d& pose() const { return T_world_last_; }
+  void reset();
+
+ private:
+  FrameResult track(FrameFeatures cur, FrameResult r);
+
+  CameraIntrinsics cam_;
+  VoParams params_;
+  int params_version_ = 0;
+  Matcher matcher_;
+  std::optional<FrameFeatures> ref_;
+  Eigen::Isometry3d T_world_ref_ = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
+  int failed_streak_ = 0;
+};
+
+/// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).
+uint64_t frameSeed(uint64_t seed, uint64_t seq);
+
+}  // namespace rgbdvo

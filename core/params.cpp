@@ -1,0 +1,95 @@
+#include "core/params.hpp"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+const std::vector<ParamSpec>& paramTable() {
+  static const std::vector<ParamSpec> k{
+      {"d_e1_m", "m", 0.001, 0.2, &VoParams::d_e1_m, "RANSAC loop 1 initial inlier distance", false},
+      {"gamma_o1", "ratio", 0.05, 0.99, &VoParams::gamma_o1, "RANSAC loop 1 required inliers / all matches", false},
+      {"d_e2_m", "m", 0.001, 0.2, &VoParams::d_e2_m, "RANSAC loop 2 initial inlier distance", false},
+      {"gamma_o2", "ratio", 0.05, 0.99, &VoParams::gamma_o2, "RANSAC loop 2 required inliers / loop-1 survivors", false},
+      {"tau_a", "", 1e-5, 0.01, &VoParams::tau_a, "AKAZE detector response threshold", true},
+      {"akaze_octaves", "", 1, 8, &VoParams::akaze_octaves, "AKAZE scale-space octaves", false},
+      {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave", false},
+      {"akaze_diffusivity", "", 0, 3, &VoParams::akaze_diffusivity, "AKAZE diffusivity: 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER", false},
+      {"min_depth_m", "m", 0.0, 10.0, &VoParams::min_depth_m, "nearer depth is invalid", false},
+      {"max_depth_m", "m", 0.1, 20.0, &VoParams::max_depth_m, "farther depth is invalid", false},
+      {"max_depth_step_m", "m", 0.001, 5.0, &VoParams::max_depth_step_m, "max depth span in a keypoint's 3x3 neighbourhood", false},
+      {"max_hamming", "bits", 1, 486, &VoParams::max_hamming, "max descriptor distance of a match", false},
+      {"ransac_draws", "", 1, 100000, &VoParams::ransac_draws, "3-pair draws before d_E is raised", false},
+      {"ransac_growth", "", 1.01, 10.0, &VoParams::ransac_growth, "factor applied to d_E on a raise", false},
+      {"ransac_max_raises", "", 0, 100, &VoParams::ransac_max_raises, "raises before the frame fails", false},
+      {"min_inliers", "", 3, 10000, &VoParams::min_inliers, "pairs needed after each loop", false},
+      {"max_failed_streak", "", 0, 1000, &VoParams::max_failed_streak, "failed frames in a row before the reference resets", false},
+      {"seed", "", 0, 1.8e19, &VoParams::seed, "RNG seed", false},
+  };
+  return k;
+}
+
+const ParamSpec* findParam(const std::string& name) {
+  for (const auto& s : paramTable())
+    if (name == s.name) return &s;
+  return nullptr;
+}
+
+double getParam(const VoParams& p, const ParamSpec& s) {
+  return std::visit([&](auto m) { return static_cast<double>(p.*m); }, s.field);
+}
+
+void setParam(VoParams& p, const ParamSpec& s, double v) {
+  std::visit(
+      [&](auto m) {
+        using T = std::remove_reference_t<decltype(p.*m)>;
+        if constexpr (std::is_floating_point_v<T>) p.*m = v;
+        else p.*m = static_cast<T>(std::llround(v));
+      },
+      s.field);
+}
+
+std::string validate(const VoParams& p) {
+  std::ostringstream os;
+  for (const auto& s : paramTable()) {
+    const double v = getParam(p, s);
+    if (!(v >= s.lo && v <= s.hi)) {
+      os << s.name << " = " << v << ": must be in [" << s.lo << ", " << s.hi << "]";
+      return os.str();
+    }
+  }
+  if (p.min_depth_m >= p.max_depth_m) {
+    os << "min_depth_m = " << p.min_depth_m << ": must be < max_depth_m (" << p.max_depth_m << ")";
+    return os.str();
+  }
+  return {};
+}
+
+VoParams namedParams(const std::string& name) {
+  VoParams p;  // defaults are the paper's manual set
+  if (name == "manual") return p;
+  if (name == "op1") {
+    p.d_e1_m = 0.059; p.gamma_o1 = 0.812; p.d_e2_m = 0.042; p.gamma_o2 = 0.836; p.tau_a = 0.0021;
+    return p;
+  }
+  if (name == "op2") {
+    p.d_e1_m = 0.042; p.gamma_o1 = 0.916; p.d_e2_m = 0.012; p.gamma_o2 = 0.855; p.tau_a = 0.0013;
+    return p;
+  }
+  throw std::invalid_argument("parameter set '" + name + "': unknown, expected manual, op1, op2 or a YAML file");
+}
+
+std::string toYaml(const VoParams& p) {
+  std::ostringstream os;
+  os << std::setprecision(10);
+  for (const auto& s : paramTable()) {
+    os << s.name << ": " << getParam(p, s) << "  # ";
+    if (*s.unit) os << "[" << s.unit << "] ";
+    os << s.doc << "\n";
+  }
+  return os.str();
+}
+
+}  // namespace rgbdvo

@@ -1,0 +1,11 @@
+# rgbdvo_drivers: frame sources. TUM replay and the synthetic bench always; OpenNI2 optionally.
+file(GLOB RGBDVO_DRIVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(rgbdvo_drivers STATIC ${RGBDVO_DRIVER_SOURCES})
+target_link_libraries(rgbdvo_drivers PUBLIC rgbdvo_core rgbdvo_config opencv_imgcodecs Threads::Threads)
+if(RGBDVO_WITH_OPENNI2)
+  file(GLOB RGBDVO_OPENNI2_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openni2/*.cpp)
+  target_sources(rgbdvo_drivers PRIVATE ${RGBDVO_OPENNI2_SOURCES})
+  target_include_directories(rgbdvo_drivers PRIVATE ${OPENNI2_INCLUDE_DIR})
+  target_link_libraries(rgbdvo_drivers PUBLIC ${OPENNI2_LIBRARY})
+  target_compile_definitions(rgbdvo_drivers PUBLIC RGBDVO_HAVE_OPENNI2=1)
+endif()

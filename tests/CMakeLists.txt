@@ -1,0 +1,28 @@
+# One Catch2 executable per test_*.cpp; every TEST_CASE becomes a ctest test.
+# Real data: RGBDVO_DATA (env, at test time) or ../shared/data beside the source tree; tests that
+# need it skip (with a message) when it is absent.
+include(Catch)
+add_library(rgbdvo_test_main STATIC test_main.cpp)
+target_link_libraries(rgbdvo_test_main PUBLIC Catch2::Catch2)
+get_filename_component(RGBDVO_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
+target_compile_definitions(rgbdvo_test_main PUBLIC
+  RGBDVO_DEFAULT_DATA="${RGBDVO_DEFAULT_DATA}"
+  RGBDVO_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
+  RGBDVO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
+list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+foreach(src ${RGBDVO_TEST_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE rgbdvo_test_main rgbdvo_app)
+  add_dependencies(${name} rgbdvo)
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES TIMEOUT 600)
+endforeach()
+
+# Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here.
+file(GLOB RGBDVO_TEST_SUBDIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+foreach(f ${RGBDVO_TEST_SUBDIRS})
+  get_filename_component(d ${f} DIRECTORY)
+  add_subdirectory(${d})
+endforeach()

@@ -1,0 +1,21 @@
+# tools/app: the runtime loop, sinks and CLI helpers (rgbdvo_app); tools/cmd_*.cpp: one file per
+# `rgbdvo` subcommand, each registering itself; tools/bench/*.cpp: one benchmark executable each.
+file(GLOB RGBDVO_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
+add_library(rgbdvo_app STATIC ${RGBDVO_APP_SOURCES})
+target_link_libraries(rgbdvo_app PUBLIC rgbdvo_drivers rgbdvo_tuner rgbdvo_config rgbdvo_core Threads::Threads)
+if(TARGET rgbdvo_lcm)
+  target_link_libraries(rgbdvo_app PUBLIC rgbdvo_lcm)
+endif()
+
+file(GLOB RGBDVO_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
+add_executable(rgbdvo main.cpp ${RGBDVO_CMD_SOURCES})
+target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
+
+if(RGBDVO_BUILD_BENCH)
+  file(GLOB RGBDVO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
+  foreach(src ${RGBDVO_BENCH_SOURCES})
+    get_filename_component(name ${src} NAME_WE)
+    add_executable(${name} ${src})
+    target_link_libraries(${name} PRIVATE rgbdvo_app)
+  endforeach()
+endif()

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# rgbdvo developer entry point: installs what is missing (Debian bookworm, apt), builds, and
+#   demo  runs the main job on the embedded default (no camera, no download)
+#   test  runs the whole test suite
+#   build only builds
+# Usage: bash tools/dev.sh demo|test|build
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$here"
+mode=${1:-demo}
+build_dir=${RGBDVO_BUILD_DIR:-build}
+jobs=${RGBDVO_JOBS:-$(nproc)}
+
+# Debian packages the build, the tests and the benchmarks need.
+pkgs=(build-essential cmake pkg-config
+      libeigen3-dev libopencv-dev libopencv-contrib-dev libyaml-cpp-dev catch2
+      libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
+      python3 python3-venv python3-numpy python3-matplotlib iproute2 util-linux)
+
+install_missing() {
+  local missing=()
+  for p in "${pkgs[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "rgbdvo: installing ${missing[*]}" >&2
+    local sudo=""
+    [ "$(id -u)" -eq 0 ] || sudo=sudo
+    $sudo apt-get update -qq
+    DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
+  fi
+}
+
+build() {
+  cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release >/dev/null
+  cmake --build "$build_dir" -j "$jobs"
+}
+
+case "$mode" in
+  build) install_missing; build ;;
+  demo)
+    install_missing; build
+    exec "$build_dir/bin/rgbdvo" demo ;;
+  test)
+    install_missing; build
+    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" ;;
+  *) echo "usage: bash tools/dev.sh demo|test|build" >&2; exit 2 ;;
+esac
