@@ -1,0 +1,191 @@
+// bench_synth: speed of the synthetic renderer (whole frames: render + sensor model) with 1 and
+// 2 threads, and AKAZE keypoint counts per frame on synthetic vs real TUM frames.
+//
+//   build/bin/bench_synth [--scenario textured] [--frames 60] [--reps 5]        speed
+//   build/bin/bench_synth --keypoints [--scenario textured] [--step 10]
+//                         [--tum ../shared/data/tum_fr1_xyz] [--per-frame]      keypoints
+#include "drivers/synth_sequence.hpp"
+#include "tools/app/cli.hpp"
+
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <sstream>
+#include <thread>
+#include <ctime>
+
+using namespace rgbdvo;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+// $RGBDVO_DATA, else ../shared/data beside the source tree (as the tests).
+std::string dataRoot() {
+  if (const char* e = std::getenv("RGBDVO_DATA"); e && *e) return e;
+  return (std::filesystem::path(__FILE__).parent_path().parent_path().parent_path().parent_path() / "shared" / "data").lexically_normal().string();
+}
+
+double seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
+
+// CPU time of the whole process (all threads), seconds.
+double cpuSeconds() {
+  timespec ts{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+  return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+struct Stats {
+  double min = 0, p10 = 0, median = 0, p90 = 0, max = 0, mean = 0;
+  size_t n = 0;
+};
+
+Stats stats(std::vector<double> v) {
+  Stats s;
+  if (v.empty()) return s;
+  std::sort(v.begin(), v.end());
+  s.n = v.size();
+  s.min = v.front();
+  s.max = v.back();
+  s.p10 = v[v.size() / 10];
+  s.median = v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+  s.p90 = v[std::min(v.size() - 1, v.size() * 9 / 10)];
+  for (double x : v) s.mean += x / v.size();
+  return s;
+}
+
+int akazeCount(const cv::Mat& bgr, double threshold) {
+  static thread_local cv::Ptr<cv::AKAZE> ak = cv::AKAZE::create();
+  ak->setThreshold(threshold);
+  cv::Mat gray;
+  if (bgr.channels() == 3) cv::cvtColor(bgr, gray, cv::COLOR_BGR2GRAY);
+  else gray = bgr;
+  std::vector<cv::KeyPoint> kp;
+  ak->detect(gray, kp);
+  return static_cast<int>(kp.size());
+}
+
+void printCounts(const std::string& what, const std::vector<double>& c13, const std::vector<double>& c20) {
+  for (auto [th, v] : {std::pair<double, const std::vector<double>*>{0.0013, &c13}, {0.002, &c20}}) {
+    const Stats s = stats(*v);
+    std::printf("%-34s AKAZE %.4f: n=%3zu  min %4.0f  p10 %4.0f  median %4.0f  p90 %4.0f  max %4.0f  mean %4.0f\n", what.c_str(), th, s.n, s.min, s.p10, s.median, s.p90, s.max, s.mean);
+  }
+}
+
+int runKeypoints(const cli::Args& a) {
+  const std::string scenario = a.get("scenario", "textured");
+  const int step = static_cast<int>(a.getInt("step", 10));
+  synth::SequenceOptions o;
+  o.frames = static_cast<int>(a.getInt("frames", 0));
+  o.seed = static_cast<uint64_t>(a.getInt("seed", 0));
+  synth::Sequence seq(scenario, o);
+  const synth::FrameRange hard = seq.scenario().info().hard;
+  std::vector<double> c13, c20, h13, h20;
+  for (int i = 0; i < seq.size(); i += step) {
+    const Frame f = seq.frame(i);
+    const int n13 = akazeCount(f.rgb, 0.0013), n20 = akazeCount(f.rgb, 0.002);
+    if (a.flag("per-frame")) std::printf("frame %3d%s  AKAZE 0.0013: %4d  0.002: %4d\n", i, hard.contains(i) ? " (hard)" : "       ", n13, n20);
+    (hard.contains(i) ? h13 : c13).push_back(n13);
+    (hard.contains(i) ? h20 : c20).push_back(n20);
+  }
+  printCounts("synth:" + scenario + (hard.empty() ? "" : " outside segment"), c13, c20);
+  if (!hard.empty()) printCounts("synth:" + scenario + " segment [" + std::to_string(hard.begin) + "," + std::to_string(hard.end) + ")", h13, h20);
+
+  std::string tum = a.get("tum", dataRoot() + "/tum_fr1_xyz");
+  if (!std::filesystem::exists(tum + "/rgb.txt")) {
+    std::printf("real TUM frames: %s/rgb.txt not found, skipped\n", tum.c_str());
+    return 0;
+  }
+  std::ifstream in(tum + "/rgb.txt");
+  std::string line;
+  std::vector<std::string> files;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::istringstream is(line);
+    double t;
+    std::string f;
+    if (is >> t >> f) files.push_back(f);
+  }
+  const int tum_step = static_cast<int>(a.getInt("tum-step", 3));
+  std::vector<double> r13, r20;
+  for (size_t i = 0; i < files.size(); i += tum_step) {
+    const cv::Mat img = cv::imread(tum + "/" + files[i], cv::IMREAD_COLOR);
+    if (img.empty()) continue;
+    r13.push_back(akazeCount(img, 0.0013));
+    r20.push_back(akazeCount(img, 0.002));
+  }
+  printCounts("real " + std::filesystem::path(tum).filename().string(), r13, r20);
+  return 0;
+}
+
+int runSpeed(const cli::Args& a) {
+  const std::string scenario = a.get("scenario", "textured");
+  const int frames = static_cast<int>(a.getInt("frames", 60));
+  const int reps = static_cast<int>(a.getInt("reps", 5));
+  std::printf("synthetic renderer speed: scenario %s, %d frames of 640x480 per repetition, %d repetitions, hardware threads %u\n", scenario.c_str(), frames, reps,
+              std::thread::hardware_concurrency());
+  std::vector<int> thread_counts{1, 2};
+  std::vector<std::unique_ptr<synth::Sequence>> seqs;
+  for (int t : thread_counts) {
+    synth::SequenceOptions o;
+    o.threads = t;
+    o.frames = std::max(frames, 1);
+    if (a.has("blur-ms")) o.motion_blur_ms = a.getDouble("blur-ms", 0);
+    const auto t0 = Clock::now();
+    seqs.push_back(std::make_unique<synth::Sequence>(scenario, o));
+    std::printf("  scene build (threads %d): %.2f s\n", t, seconds(t0, Clock::now()));
+  }
+  // Interleave the thread counts within each repetition so that both see the same machine load.
+  std::vector<std::vector<double>> fps(thread_counts.size()), render_fps(thread_counts.size()), cpu_ms(thread_counts.size());
+  for (int r = 0; r < reps; ++r) {
+    for (size_t k = 0; k < seqs.size(); ++k) {
+      const auto t0 = Clock::now();
+      const double c0 = cpuSeconds();
+      size_t bytes = 0;
+      for (int i = 0; i < seqs[k]->size(); ++i) bytes += seqs[k]->frame(i).rgb.total();
+      fps[k].push_back(seqs[k]->size() / seconds(t0, Clock::now()));
+      cpu_ms[k].push_back(1e3 * (cpuSeconds() - c0) / seqs[k]->size());
+      synth::RenderedView v;
+      const auto t1 = Clock::now();
+      for (int i = 0; i < seqs[k]->size(); ++i) seqs[k]->renderClean(i, v);
+      render_fps[k].push_back(seqs[k]->size() / seconds(t1, Clock::now()));
+      (void)bytes;
+    }
+  }
+  double load[3] = {0, 0, 0};
+  if (getloadavg(load, 3) > 0) std::printf("  machine load average (1 min) at the end: %.2f on %u hardware threads\n", load[0], std::thread::hardware_concurrency());
+  for (size_t k = 0; k < seqs.size(); ++k) {
+    const Stats s = stats(fps[k]), rs = stats(render_fps[k]), cs = stats(cpu_ms[k]);
+    std::printf("  threads %d: whole frame (render + sensor%s) fps median %.1f  min %.1f  max %.1f;  ray casting only fps median %.1f  min %.1f  max %.1f;  CPU per whole frame (all threads) median %.1f ms  min %.1f  max %.1f\n",
+                thread_counts[k], seqs[k]->motionBlurMs() > 0 ? " + motion blur" : "", s.median, s.min, s.max, rs.median, rs.min, rs.max, cs.median, cs.min, cs.max);
+  }
+  if (seqs.size() == 2)
+    std::printf("  speed-up 2 vs 1 threads (median of per-repetition ratios): %.2f\n", [&] {
+      std::vector<double> q;
+      for (int r = 0; r < reps; ++r) q.push_back(fps[1][r] / fps[0][r]);
+      return stats(q).median;
+    }());
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"keypoints", "per-frame"}, {"scenario", "frames", "reps", "step", "tum", "tum-step", "seed", "blur-ms"});
+    return a.flag("keypoints") ? runKeypoints(a) : runSpeed(a);
+  } catch (const cli::UsageError& e) {
+    std::cerr << "bench_synth: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "bench_synth: error: " << e.what() << "\n";
+    return 1;
+  }
+}
