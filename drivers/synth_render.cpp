@@ -21,12 +21,30 @@ namespace {
 // Uniform in [0, 1) from the top 24 bits.
 inline float unit(uint64_t h) { return static_cast<float>(h >> 40) * (1.0f / 16777216.0f); }
 
-// Approximately standard normal: Irwin-Hall sum of four 16-bit uniforms, rescaled to unit
-// variance (tails end at +-3.46 sigma, which is plenty for sensor noise).
-inline float gauss(uint64_t h) {
-  const float s = static_cast<float>((h & 0xFFFF) + ((h >> 16) & 0xFFFF) + ((h >> 32) & 0xFFFF) + (h >> 48));
-  return (s * (1.0f / 65536.0f) - 2.0f) * 1.7320508f;
+// Standard normal by table lookup: 4096 quantiles Phi^-1((i + 0.5) / 4096), rescaled to unit
+// variance (tails end at about +-3.5 sigma). A 12-bit slice of a hash selects one.
+struct NormalTable {
+  float q[4096];
+  NormalTable() {
+    double var = 0;
+    for (int i = 0; i < 4096; ++i) {
+      const double p = (i + 0.5) / 4096.0;
+      double lo = -10, hi = 10;  // bisection on the CDF 0.5 * erfc(-x / sqrt 2)
+      for (int it = 0; it < 60; ++it) {
+        const double mid = 0.5 * (lo + hi);
+        (0.5 * std::erfc(-mid / std::sqrt(2.0)) < p ? lo : hi) = mid;
+      }
+      q[i] = static_cast<float>(0.5 * (lo + hi));
+      var += q[i] * static_cast<double>(q[i]) / 4096.0;
+    }
+    for (float& v : q) v = static_cast<float>(v / std::sqrt(var));
+  }
+};
+const NormalTable& normalTable() {
+  static const NormalTable t;
+  return t;
 }
+inline float gauss12(const NormalTable& t, uint64_t bits) { return t.q[bits & 0xFFF]; }
 
 inline uint64_t frameKey(uint64_t seed, uint64_t frame, uint64_t stream) {
   return mix64(mix64(seed ^ (stream * 0xD1B54A32D192ED03ull)) + frame);
@@ -298,6 +316,7 @@ cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, con
   }
 
   const uint64_t key = frameKey(seed, frame, 1);
+  const NormalTable& nt = normalTable();
   parallelRows(H, threads, [&](int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
       const float* z = view.depth_m.ptr<float>(v);
@@ -307,16 +326,17 @@ cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, con
       for (int u = 0; u < W; ++u) {
         const double zt = z[u];
         if (!(zt >= m.min_m && zt <= m.max_m) || mk[u] == 3) continue;
+        // One hash per pixel: 16 bits grazing draw, 12 edge, 12 speckle, 12 noise quantile.
         const uint64_t h1 = mix64(key + static_cast<uint64_t>(v) * W + u);
-        const float p = unit(h1);
+        const float p = static_cast<float>(h1 & 0xFFFF) * (1.0f / 65536.0f);
         const float c = ci[u];
         if (c < m.grazing_cos_drop) continue;
         if (c < m.grazing_cos_ramp && p < (m.grazing_cos_ramp - c) / (m.grazing_cos_ramp - m.grazing_cos_drop)) continue;
-        const float p2 = unit(mix64(h1 ^ 0x5555));
+        const float p2 = static_cast<float>((h1 >> 16) & 0xFFF) * (1.0f / 4096.0f);
         if (mk[u] == 2 && p2 < m.edge_drop_prob) continue;
         if (mk[u] == 1 && p2 < 0.5 * m.edge_drop_prob) continue;
-        if (unit(mix64(h1 ^ 0xAAAA)) < m.speckle_drop_prob) continue;
-        const double d = bf / zt + sd * gauss(mix64(h1 + 0x1234567));
+        if (static_cast<float>((h1 >> 28) & 0xFFF) * (1.0f / 4096.0f) < m.speckle_drop_prob) continue;
+        const double d = bf / zt + sd * gauss12(nt, h1 >> 40);
         if (!(d > 0.5 * step)) continue;
         const double dq = static_cast<double>(static_cast<int64_t>(d / step + 0.5)) * step;
         const double zn = bf / dq;
@@ -331,6 +351,10 @@ cv::Mat simulateColour(const cv::Mat& radiance, double gain, const ColourModel& 
   const int W = radiance.cols, H = radiance.rows;
   cv::Mat out(H, W, CV_8UC3);
   const uint64_t key = frameKey(seed, frame, 2);
+  const NormalTable& nt = normalTable();
+  // Noise sigma by signal level (levels 0..1023; brighter values saturate anyway).
+  float sigma[1024];
+  for (int i = 0; i < 1024; ++i) sigma[i] = static_cast<float>(std::sqrt(m.read_sigma * m.read_sigma + m.shot_coeff * i));
   const double cx = (W - 1) / 2.0, cy = (H - 1) / 2.0, r2max = cx * cx + cy * cy;
   parallelRows(H, threads, [&](int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
@@ -341,11 +365,8 @@ cv::Mat simulateColour(const cv::Mat& radiance, double gain, const ColourModel& 
         const float g = static_cast<float>(255.0 * gain * (1.0 - m.vignetting * ((u - cx) * (u - cx) + dy2) / r2max));
         const uint64_t h = m.enabled ? mix64(key + static_cast<uint64_t>(v) * W + u) : 0;
         for (int c = 0; c < 3; ++c) {
-          float x = in[3 * u + c] * g;
-          if (m.enabled) {
-            const float s = std::sqrt(static_cast<float>(m.read_sigma * m.read_sigma + m.shot_coeff * std::max(x, 0.0f)));
-            x += s * gauss(mix64(h + static_cast<uint64_t>(c)));
-          }
+          float x = std::max(0.0f, in[3 * u + c] * g);
+          if (m.enabled) x += sigma[std::min(static_cast<int>(x), 1023)] * gauss12(nt, h >> (12 * c));
           o[3 * u + c] = static_cast<uint8_t>(std::min(255.0f, std::max(0.0f, x)) + 0.5f);
         }
       }

@@ -23,6 +23,12 @@ constexpr int kWallX0 = 0, kWallX1 = 1, kWallY0 = 2, kWallY1 = 3, kFloor = 4, kC
 
 enum class Layout { kFurnished, kBareEastWall };
 
+// low-texture pans (fractional frame numbers): turning to the bare wall over [kIn0, kIn0 +
+// kPanFrames], back over [kOut0, kOut0 + kPanFrames]. Calibrated (bench_synth --keypoints
+// --scenario low-texture --per-frame) so that the dense posters by the corners leave the view
+// between frames 99 and 100 and come back between 159 and 160; test_synth checks it.
+constexpr double kIn0 = 73.0, kOut0 = 146.0, kPanFrames = 40.0;
+
 double smootherstep(double x) {
   if (x <= 0) return 0;
   if (x >= 1) return 1;
@@ -191,16 +197,20 @@ Scenario::Scenario(const std::string& name, uint64_t seed) : info_(&scenarioInfo
     // bare part: 1.8 m in front of the east (x = 5) wall, looking at it. Quick pans between them
     // are timed so that the last textured pixel leaves the view between frames 99 and 100 and the
     // first one comes back between frames 159 and 160.
-    const Sines jx = sines(rng, {{0.25, 8.3}, {0.03, 2.3}}), jy = sines(rng, {{0.2, 6.7}, {0.03, 1.9}}), jz = sines(rng, {{0.06, 5.1}});
-    const Sines jyaw = sines(rng, {{14 * kDeg, 5.3}, {3 * kDeg, 1.7}}), jpitch = sines(rng, {{5 * kDeg, 4.1}}), jroll = sines(rng, {{3 * kDeg, 5.7}});
-    const Sines byaw = sines(rng, {{3 * kDeg, 4.3}}), bpitch = sines(rng, {{2 * kDeg, 3.9}}), bx = sines(rng, {{0.06, 4.9}}), by = sines(rng, {{0.1, 5.9}});
-    const double in0 = frameTime(72), in1 = frameTime(112), out0 = frameTime(148), out1 = frameTime(188);
+    // The motion is the same for every seed (fixed phases), so that the segment boundaries hold
+    // for any seed; the seed adds only a small tremor (0.2 deg, 3 mm) besides textures and noise.
+    cv::RNG fixed(0x10E7E);
+    const Sines jx = sines(fixed, {{0.25, 8.3}, {0.03, 2.3}}), jy = sines(fixed, {{0.2, 6.7}, {0.03, 1.9}}), jz = sines(fixed, {{0.06, 5.1}});
+    const Sines jyaw = sines(fixed, {{14 * kDeg, 5.3}, {3 * kDeg, 1.7}}), jpitch = sines(fixed, {{5 * kDeg, 4.1}}), jroll = sines(fixed, {{3 * kDeg, 5.7}});
+    const Sines byaw = sines(fixed, {{3 * kDeg, 4.3}}), bpitch = sines(fixed, {{2 * kDeg, 3.9}}), bx = sines(fixed, {{0.06, 4.9}}), by = sines(fixed, {{0.1, 5.9}});
+    const Sines tyaw = sines(rng, {{0.2 * kDeg, 1.3}}), tpitch = sines(rng, {{0.2 * kDeg, 1.1}}), tpos = sines(rng, {{0.003, 1.7}});
+    const double in0 = kIn0 / kFrameRateHz, in1 = (kIn0 + kPanFrames) / kFrameRateHz, out0 = kOut0 / kFrameRateHz, out1 = (kOut0 + kPanFrames) / kFrameRateHz;
     im.pose = [=](double t) {
       const double s = smootherstep((t - in0) / (in1 - in0)) - smootherstep((t - out0) / (out1 - out0));  // 0 textured, 1 bare
-      const Eigen::Vector3d p_tex(2.6 + jx(t), 2.0 + jy(t), 1.35 + jz(t));
-      const Eigen::Vector3d p_bare(3.2 + bx(t), 2.0 + by(t), 1.35);
-      const double yaw_tex = -105 * kDeg + jyaw(t), yaw_bare = 2 * kDeg + byaw(t);
-      const double pitch_tex = -10 * kDeg + jpitch(t), pitch_bare = bpitch(t);
+      const Eigen::Vector3d p_tex(2.6 + jx(t), 2.0 + jy(t), 1.35 + jz(t) + tpos(t));
+      const Eigen::Vector3d p_bare(3.2 + bx(t), 2.0 + by(t), 1.35 + tpos(t));
+      const double yaw_tex = -105 * kDeg + jyaw(t) + tyaw(t), yaw_bare = 2 * kDeg + byaw(t) + tyaw(t);
+      const double pitch_tex = -10 * kDeg + jpitch(t) + tpitch(t), pitch_bare = bpitch(t) + tpitch(t);
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
       T.translation() = (1 - s) * p_tex + s * p_bare;
       T.linear() = lookRotation((1 - s) * yaw_tex + s * yaw_bare, (1 - s) * pitch_tex + s * pitch_bare, (1 - s) * jroll(t));
@@ -327,13 +337,16 @@ Scene Scenario::buildScene() const {
       scene.setTexture(id, w);
     }
     cv::Mat floor = floorTexture(rng, size.x(), size.y());
-    tex::blank(floor, rng, kTexel, cv::Rect2d(3.4, 0, 1.6, size.y()), cv::Scalar(120, 125, 128));
+    const cv::Rect2d bare_strip(3.4, 0, 1.6, size.y());  // (s, r) = (x, y) on floor and ceiling
+    tex::blank(floor, rng, kTexel, bare_strip, cv::Scalar(120, 125, 128));
     scene.setTexture(kFloor, floor);
+    scene.markBlank(kFloor, bare_strip);
     cv::Mat ceil = ceilingTexture(rng, 3.4, size.y(), 0.006);
     cv::Mat ceil_full = tex::canvas(size.x(), size.y(), 0.006, cv::Scalar(215, 218, 220));
     tex::blank(ceil_full, rng, 0.006, cv::Rect2d(0, 0, size.x(), size.y()), cv::Scalar(215, 218, 220));
     ceil.copyTo(ceil_full(cv::Rect(0, 0, ceil.cols, ceil.rows)));
     scene.setTexture(kCeiling, ceil_full);
+    scene.markBlank(kCeiling, cv::Rect2d(3.4, 0, 1.6, size.y()));
   }
   for (int b = 0; b < scene.boxCount(); ++b) {
     const Aabb& bx = scene.box(b);

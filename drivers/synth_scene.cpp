@@ -21,18 +21,21 @@ std::string str(const Eigen::Vector3d& v) {
   return os.str();
 }
 
-inline void bilinear(const cv::Mat& m, double x, double y, float out[3]) {
+// Bilinear texel fetch in 8.8 fixed point (integer weights summing to 65536): out[c] is
+// 65536 * the interpolated 8-bit value. Coordinates are clamped to the texture (edge texels
+// extend to the border).
+inline void bilinear(const cv::Mat& m, float x, float y, int out[3]) {
   const int w = m.cols, h = m.rows;
-  x = std::min(std::max(x, 0.0), static_cast<double>(w - 1));
-  y = std::min(std::max(y, 0.0), static_cast<double>(h - 1));
+  x = std::min(std::max(x, 0.0f), static_cast<float>(w - 1));
+  y = std::min(std::max(y, 0.0f), static_cast<float>(h - 1));
   const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
   const int x1 = std::min(x0 + 1, w - 1), y1 = std::min(y0 + 1, h - 1);
-  const float fx = static_cast<float>(x - x0), fy = static_cast<float>(y - y0);
+  const int wx = static_cast<int>((x - x0) * 256.0f), wy = static_cast<int>((y - y0) * 256.0f);
   const uint8_t* r0 = m.ptr<uint8_t>(y0);
   const uint8_t* r1 = m.ptr<uint8_t>(y1);
-  const float w00 = (1 - fx) * (1 - fy), w10 = fx * (1 - fy), w01 = (1 - fx) * fy, w11 = fx * fy;
-  for (int c = 0; c < 3; ++c)
-    out[c] = w00 * r0[3 * x0 + c] + w10 * r0[3 * x1 + c] + w01 * r1[3 * x0 + c] + w11 * r1[3 * x1 + c];
+  const int w00 = (256 - wx) * (256 - wy), w10 = wx * (256 - wy), w01 = (256 - wx) * wy, w11 = wx * wy;
+  const uint8_t *a = r0 + 3 * x0, *b = r0 + 3 * x1, *c = r1 + 3 * x0, *d = r1 + 3 * x1;
+  for (int k = 0; k < 3; ++k) out[k] = w00 * a[k] + w10 * b[k] + w01 * c[k] + w11 * d[k];
 }
 
 }  // namespace
@@ -83,6 +86,7 @@ void Scene::setTexture(int id, const cv::Mat& bgr, bool textured) {
     throw std::invalid_argument("synthetic texture for surface " + std::to_string(id) + ": expected a non-empty CV_8UC3 image");
   Surface& s = surfaces_[id];
   s.textured = textured;
+  s.blank.clear();
   s.mips.clear();
   s.per_m_s.clear();
   s.per_m_r.clear();
@@ -158,6 +162,14 @@ Hit Scene::intersect(const Eigen::Vector3d& o, const Eigen::Vector3d& d, const E
   return h;
 }
 
+bool Scene::isBlank(int id, double u, double v) const {
+  const Surface& s = surfaces_.at(id);
+  if (!s.textured) return true;
+  for (const cv::Rect2d& r : s.blank)
+    if (u >= r.x && u < r.x + r.width && v >= r.y && v < r.y + r.height) return true;
+  return false;
+}
+
 bool Scene::isFree(const Eigen::Vector3d& p, double m) const {
   for (int k = 0; k < 3; ++k)
     if (p[k] < room_.lo[k] + m || p[k] > room_.hi[k] - m) return false;
@@ -203,14 +215,19 @@ Eigen::Vector3f Scene::sampleRadiance(int id, double u, double v, double footpri
   lod = std::min(std::max(lod, 0.0f), static_cast<float>(n - 1));
   const int l0 = static_cast<int>(lod);
   const float f = lod - l0;
-  float c0[3], c1[3] = {0, 0, 0};
-  bilinear(s.mips[l0], u * s.per_m_s[l0] - 0.5, v * s.per_m_r[l0] - 0.5, c0);
-  if (f > 0.0f && l0 + 1 < n) {
-    bilinear(s.mips[l0 + 1], u * s.per_m_s[l0 + 1] - 0.5, v * s.per_m_r[l0 + 1] - 0.5, c1);
-    for (int c = 0; c < 3; ++c) c0[c] += f * (c1[c] - c0[c]);
+  // Trilinear, skipping the second level when its weight is negligible.
+  int c0[3], c1[3];
+  constexpr float k = static_cast<float>(kRadianceScale / (255.0 * 65536.0));
+  const float uf = static_cast<float>(u), vf = static_cast<float>(v);
+  if (f > 0.97f && l0 + 1 < n) {
+    bilinear(s.mips[l0 + 1], uf * s.per_m_s[l0 + 1] - 0.5f, vf * s.per_m_r[l0 + 1] - 0.5f, c1);
+    return {c1[0] * k, c1[1] * k, c1[2] * k};
   }
-  constexpr float k = static_cast<float>(kRadianceScale / 255.0);
-  return {c0[0] * k, c0[1] * k, c0[2] * k};
+  bilinear(s.mips[l0], uf * s.per_m_s[l0] - 0.5f, vf * s.per_m_r[l0] - 0.5f, c0);
+  if (f < 0.03f || l0 + 1 >= n) return {c0[0] * k, c0[1] * k, c0[2] * k};
+  bilinear(s.mips[l0 + 1], uf * s.per_m_s[l0 + 1] - 0.5f, vf * s.per_m_r[l0 + 1] - 0.5f, c1);
+  const float g = 1.0f - f;
+  return {(g * c0[0] + f * c1[0]) * k, (g * c0[1] + f * c1[1]) * k, (g * c0[2] + f * c1[2]) * k};
 }
 
 double Scene::shade(const Eigen::Vector3d& p, const Eigen::Vector3d& n) const {

@@ -40,8 +40,9 @@ struct Surface {
   double size_s = 1, size_r = 1;  ///< extent along the s and r axes, metres
   double texel_m = 0.003;    ///< level-0 texel size (geometric mean of the two axes), metres
   std::vector<cv::Mat> mips; ///< CV_8UC3 BGR baked radiance (see kRadianceScale), level 0 finest, each next one pyrDown of the last
-  std::vector<double> per_m_s, per_m_r;  ///< texels per metre along s and r, per level
+  std::vector<float> per_m_s, per_m_r;  ///< texels per metre along s and r, per level
   bool textured = true;      ///< false for deliberately blank surfaces (statistics only)
+  std::vector<cv::Rect2d> blank;  ///< deliberately blank areas of a textured surface, (s, r) metres (statistics only)
 };
 
 /// A point light for the smooth Lambertian shading (no shadows).
@@ -80,6 +81,11 @@ class Scene {
   /// bakes the lighting into it and builds its mips. `textured` = false marks a deliberately
   /// blank surface (for statistics). Throws std::invalid_argument for a bad id or image type.
   void setTexture(int surface, const cv::Mat& bgr, bool textured = true);
+
+  /// Records that the area `r` ((s, r) metres) of a surface is deliberately blank (statistics).
+  void markBlank(int surface, const cv::Rect2d& r) { surfaces_.at(surface).blank.push_back(r); }
+  /// True when surface coordinates (s, r) on `id` lie on a deliberately blank surface or area.
+  bool isBlank(int id, double s, double r) const;
 
   int boxCount() const { return static_cast<int>(boxes_.size()); }
   int surfaceCount() const { return static_cast<int>(surfaces_.size()); }

@@ -50,6 +50,25 @@ void Sequence::renderClean(int i, RenderedView& out) const {
   renderView(scene_, rays_, pose(i), ro, out);
 }
 
+double Sequence::texturedFraction(int i) const {
+  RenderedView v;
+  RenderOptions ro;
+  ro.threads = threads_;
+  ro.aa_grid = 1;
+  const Eigen::Isometry3d T = pose(i);
+  renderView(scene_, rays_, T, ro, v);
+  long textured = 0;
+  for (int y = 0; y < v.surface.rows; ++y)
+    for (int x = 0; x < v.surface.cols; ++x) {
+      const int id = v.surface.at<uint16_t>(y, x) - 1;
+      if (id < 0) continue;
+      const Eigen::Vector3d p = T * (rays_.ray(x, y) * v.depth_m.at<float>(y, x));
+      const Eigen::Vector2d sr = scene_.surfaceCoords(id, p);
+      if (!scene_.isBlank(id, sr.x(), sr.y())) ++textured;
+    }
+  return static_cast<double>(textured) / (static_cast<double>(v.surface.total()));
+}
+
 Frame Sequence::frame(int i) const {
   // Per-thread scratch: fresh 10 MB of buffers per frame would cost page faults every frame.
   thread_local RenderedView view;

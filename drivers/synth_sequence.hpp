@@ -48,6 +48,8 @@ class Sequence {
   /// The noise-free render of frame i (exact depth, surface ids, incidence).
   void renderClean(int i, RenderedView& out) const;
   Eigen::Isometry3d pose(int i) const;
+  /// Fraction of the pixels of frame i that see a textured (not deliberately blank) surface.
+  double texturedFraction(int i) const;
   Trajectory groundTruth() const { return scenario_.groundTruth(frames_); }
 
  private:

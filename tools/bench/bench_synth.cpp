@@ -82,16 +82,18 @@ void printCounts(const std::string& what, const std::vector<double>& c13, const 
 int runKeypoints(const cli::Args& a) {
   const std::string scenario = a.get("scenario", "textured");
   const int step = static_cast<int>(a.getInt("step", 10));
+  const int first = static_cast<int>(a.getInt("first", 0));
   synth::SequenceOptions o;
   o.frames = static_cast<int>(a.getInt("frames", 0));
   o.seed = static_cast<uint64_t>(a.getInt("seed", 0));
   synth::Sequence seq(scenario, o);
   const synth::FrameRange hard = seq.scenario().info().hard;
   std::vector<double> c13, c20, h13, h20;
-  for (int i = 0; i < seq.size(); i += step) {
+  for (int i = first; i < seq.size(); i += step) {
     const Frame f = seq.frame(i);
     const int n13 = akazeCount(f.rgb, 0.0013), n20 = akazeCount(f.rgb, 0.002);
-    if (a.flag("per-frame")) std::printf("frame %3d%s  AKAZE 0.0013: %4d  0.002: %4d\n", i, hard.contains(i) ? " (hard)" : "       ", n13, n20);
+    if (a.flag("per-frame"))
+      std::printf("frame %3d%s  AKAZE 0.0013: %4d  0.002: %4d  textured view %5.1f%%\n", i, hard.contains(i) ? " (hard)" : "       ", n13, n20, 100 * seq.texturedFraction(i));
     (hard.contains(i) ? h13 : c13).push_back(n13);
     (hard.contains(i) ? h20 : c20).push_back(n20);
   }
@@ -179,7 +181,7 @@ int runSpeed(const cli::Args& a) {
 
 int main(int argc, char** argv) {
   try {
-    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"keypoints", "per-frame"}, {"scenario", "frames", "reps", "step", "tum", "tum-step", "seed", "blur-ms"});
+    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"keypoints", "per-frame"}, {"scenario", "frames", "reps", "step", "first", "tum", "tum-step", "seed", "blur-ms"});
     return a.flag("keypoints") ? runKeypoints(a) : runSpeed(a);
   } catch (const cli::UsageError& e) {
     std::cerr << "bench_synth: " << e.what() << "\n";
