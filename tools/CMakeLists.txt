@@ -10,6 +10,8 @@ endif()
 file(GLOB RGBDVO_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(rgbdvo main.cpp ${RGBDVO_CMD_SOURCES})
 target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
+# `rgbdvo eval --plot` finds tools/plot_trajectory.py in the source tree it was built from.
+target_compile_definitions(rgbdvo PRIVATE RGBDVO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 
 if(RGBDVO_BUILD_BENCH)
   file(GLOB RGBDVO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
