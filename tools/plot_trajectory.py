@@ -20,7 +20,11 @@ import argparse
 import os
 import sys
 
-import numpy as np
+try:
+    import numpy as np
+except ImportError:
+    sys.exit("plot_trajectory.py: needs numpy and matplotlib (Debian: apt-get install python3-matplotlib), "
+             f"not found for {sys.executable}")
 
 
 class InputError(Exception):
@@ -169,7 +173,10 @@ def main(argv):
         rpe = rpe_frames(G, P, t, args.delta_frames)
         rpe_label = args.rpe_label or f"RPE over {args.delta_frames} frame(s)"
 
-    import matplotlib
+    try:
+        import matplotlib
+    except ImportError:
+        raise InputError(f"needs matplotlib (Debian: apt-get install python3-matplotlib), not found for {sys.executable}")
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
