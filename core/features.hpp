@@ -52,20 +52,29 @@ struct Match {
 /// lowest index), dropping matches with distance > max_hamming.
 std::vector<Match> crossCheckMatch(const FrameFeatures& prev, const FrameFeatures& cur, int max_hamming);
 
-/// All Hamming distances between two feature sets, computed once and reused for any pair of
-/// subsets given by selectByResponse (via source_index). crossCheckMatch on subsets selected
-/// from the sets the table was built on gives exactly the same matches.
+/// Descriptor distances between two full feature sets (detected at the lowest tau_A), computed
+/// once and reused for any pair of subsets given by selectByResponse (via source_index).
+/// Keeps, per keypoint, its `k` nearest candidates on the other side sorted by (distance,
+/// index), plus the descriptors for the rare row whose nearest neighbours were all filtered out.
+/// crossCheckMatch on subsets gives exactly the matches of rgbdvo::crossCheckMatch on them.
 class DistanceTable {
  public:
   DistanceTable() = default;
-  DistanceTable(const FrameFeatures& prev_all, const FrameFeatures& cur_all);
+  DistanceTable(const FrameFeatures& prev_all, const FrameFeatures& cur_all, int k = 16);
   std::vector<Match> crossCheckMatch(const FrameFeatures& prev_sub, const FrameFeatures& cur_sub, int max_hamming) const;
   int rows() const { return rows_; }
   int cols() const { return cols_; }
+  size_t bytes() const;
 
  private:
-  int rows_ = 0, cols_ = 0;
-  std::vector<uint16_t> dist_;  // rows_ x cols_
+  int rows_ = 0, cols_ = 0, k_ = 0;
+  std::vector<uint64_t> prev_desc_, cur_desc_;  // 8 words per keypoint (61 bytes zero-padded)
+  std::vector<uint32_t> row_best_;              // rows_ x k_: (distance << 16 | cur index), sorted
+  std::vector<uint32_t> col_best_;              // cols_ x k_: (distance << 16 | prev index), sorted
+  std::vector<uint8_t> row_n_, col_n_;          // entries used per row/col (< k_ when fewer candidates)
 };
+
+/// Descriptor rows packed as 8 64-bit words (AKAZE MLDB: 61 bytes), zero-padded.
+std::vector<uint64_t> packDescriptors(const cv::Mat& descriptors);
 
 }  // namespace rgbdvo

@@ -1,0 +1,260 @@
+#include "core/features.hpp"
+
+#include <opencv2/calib3d.hpp>
+#include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cstring>
+#include <chrono>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+constexpr int kWords = 8;  // 64 bytes >= AKAZE's 61-byte MLDB descriptor
+
+inline int hamming(const uint64_t* a, const uint64_t* b) {
+  int d = 0;
+  for (int w = 0; w < kWords; ++w) d += __builtin_popcountll(a[w] ^ b[w]);
+  return d;
+}
+
+// Nearest neighbour of each row of `a` among rows of `b` restricted to the listed indices;
+// ties go to the lowest index. Returns (index into list, distance).
+void nearest(const std::vector<uint64_t>& a, const std::vector<int>& a_rows, const std::vector<uint64_t>& b,
+             const std::vector<int>& b_rows, std::vector<int>* best, std::vector<int>* best_d) {
+  best->assign(a_rows.size(), -1);
+  best_d->assign(a_rows.size(), 1 << 30);
+  for (size_t i = 0; i < a_rows.size(); ++i) {
+    const uint64_t* da = &a[static_cast<size_t>(a_rows[i]) * kWords];
+    int bd = 1 << 30, bj = -1;
+    for (size_t j = 0; j < b_rows.size(); ++j) {
+      const int d = hamming(da, &b[static_cast<size_t>(b_rows[j]) * kWords]);
+      if (d < bd) {
+        bd = d;
+        bj = static_cast<int>(j);
+      }
+    }
+    (*best)[i] = bj;
+    (*best_d)[i] = bd;
+  }
+}
+
+std::vector<int> iota(int n) {
+  std::vector<int> v(n);
+  for (int i = 0; i < n; ++i) v[i] = i;
+  return v;
+}
+
+}  // namespace
+
+std::vector<uint64_t> packDescriptors(const cv::Mat& desc) {
+  if (!desc.empty() && (desc.type() != CV_8UC1 || desc.cols > kWords * 8))
+    throw std::invalid_argument("descriptors: expected CV_8UC1 rows of at most 64 bytes");
+  std::vector<uint64_t> out(static_cast<size_t>(desc.rows) * kWords, 0);
+  for (int r = 0; r < desc.rows; ++r)
+    std::memcpy(&out[static_cast<size_t>(r) * kWords], desc.ptr<uint8_t>(r), desc.cols);
+  return out;
+}
+
+FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p) {
+  FrameFeatures out;
+  out.seq = f.seq;
+  out.utime = f.utime;
+  out.tau_a = p.tau_a;
+
+  auto t0 = Clock::now();
+  cv::Mat gray;
+  cv::cvtColor(f.rgb, gray, cv::COLOR_BGR2GRAY);
+  auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, static_cast<float>(p.tau_a), p.akaze_octaves,
+                                 p.akaze_sublevels, static_cast<cv::KAZE::DiffusivityType>(p.akaze_diffusivity));
+  std::vector<cv::KeyPoint> kps;
+  cv::Mat desc;
+  akaze->detectAndCompute(gray, cv::noArray(), kps, desc);
+  out.detect_ms = msSince(t0);
+
+  t0 = Clock::now();
+  out.n_detected = static_cast<int>(kps.size());
+  out.detected_response.reserve(kps.size());
+  for (const auto& k : kps) out.detected_response.push_back(k.response);
+
+  // Undistorted coordinates for back-projection (depth is looked up at the raw pixel, where
+  // the registered depth image has it).
+  std::vector<cv::Point2f> uv(kps.size());
+  for (size_t i = 0; i < kps.size(); ++i) uv[i] = kps[i].pt;
+  if (cam.hasDistortion() && !uv.empty()) {
+    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    std::vector<double> dist(cam.distortion.begin(), cam.distortion.end());
+    std::vector<cv::Point2f> und;
+    cv::undistortPoints(uv, und, K, dist, cv::noArray(), K);
+    uv = und;
+  }
+
+  const double inv_scale = 1.0 / cam.depth_scale;
+  const int W = f.depth.cols, H = f.depth.rows;
+  std::vector<int> keep;
+  keep.reserve(kps.size());
+  for (size_t i = 0; i < kps.size(); ++i) {
+    const int u = cvRound(kps[i].pt.x), v = cvRound(kps[i].pt.y);
+    if (u < 1 || v < 1 || u >= W - 1 || v >= H - 1) continue;
+    uint16_t lo = 0xffff, hi = 0;
+    bool hole = false;
+    for (int dv = -1; dv <= 1 && !hole; ++dv) {
+      const uint16_t* row = f.depth.ptr<uint16_t>(v + dv);
+      for (int du = -1; du <= 1; ++du) {
+        const uint16_t d = row[u + du];
+        if (d == 0) {
+          hole = true;
+          break;
+        }
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+    }
+    if (hole) continue;
+    const double z = f.depth.at<uint16_t>(v, u) * inv_scale;
+    if (z < p.min_depth_m || z > p.max_depth_m) continue;
+    if ((hi - lo) * inv_scale > p.max_depth_step_m) continue;
+    keep.push_back(static_cast<int>(i));
+    out.points.push_back(cam.backproject(uv[i].x, uv[i].y, z));
+  }
+  out.keypoints.reserve(keep.size());
+  out.descriptors.create(static_cast<int>(keep.size()), desc.cols > 0 ? desc.cols : 61, CV_8UC1);
+  for (size_t j = 0; j < keep.size(); ++j) {
+    out.keypoints.push_back(kps[keep[j]]);
+    desc.row(keep[j]).copyTo(out.descriptors.row(static_cast<int>(j)));
+  }
+  out.source_index = iota(static_cast<int>(keep.size()));
+  out.depth_ms = msSince(t0);
+  return out;
+}
+
+FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
+  FrameFeatures out;
+  out.seq = all.seq;
+  out.utime = all.utime;
+  out.tau_a = tau_a;
+  const float tau = static_cast<float>(tau_a);
+  for (float r : all.detected_response)
+    if (r >= tau) out.detected_response.push_back(r);
+  out.n_detected = static_cast<int>(out.detected_response.size());
+  std::vector<int> keep;
+  for (int i = 0; i < all.size(); ++i)
+    if (all.keypoints[i].response >= tau) keep.push_back(i);
+  out.keypoints.reserve(keep.size());
+  out.points.reserve(keep.size());
+  out.descriptors.create(static_cast<int>(keep.size()), all.descriptors.cols > 0 ? all.descriptors.cols : 61, CV_8UC1);
+  for (size_t j = 0; j < keep.size(); ++j) {
+    out.keypoints.push_back(all.keypoints[keep[j]]);
+    out.points.push_back(all.points[keep[j]]);
+    all.descriptors.row(keep[j]).copyTo(out.descriptors.row(static_cast<int>(j)));
+    out.source_index.push_back(all.source_index.empty() ? keep[j] : all.source_index[keep[j]]);
+  }
+  return out;
+}
+
+std::vector<Match> crossCheckMatch(const FrameFeatures& prev, const FrameFeatures& cur, int max_hamming) {
+  std::vector<Match> out;
+  if (prev.size() == 0 || cur.size() == 0) return out;
+  const auto a = packDescriptors(prev.descriptors), b = packDescriptors(cur.descriptors);
+  const auto ra = iota(prev.size()), rb = iota(cur.size());
+  std::vector<int> fwd, fwd_d, bwd, bwd_d;
+  nearest(a, ra, b, rb, &fwd, &fwd_d);
+  nearest(b, rb, a, ra, &bwd, &bwd_d);
+  for (int i = 0; i < prev.size(); ++i) {
+    const int j = fwd[i];
+    if (j >= 0 && bwd[j] == i && fwd_d[i] <= max_hamming) out.push_back({i, j, fwd_d[i]});
+  }
+  return out;
+}
+
+DistanceTable::DistanceTable(const FrameFeatures& prev_all, const FrameFeatures& cur_all, int k)
+    : rows_(prev_all.size()), cols_(cur_all.size()), k_(std::min(k, 255)) {
+  if (rows_ > 65535 || cols_ > 65535) throw std::invalid_argument("DistanceTable: more than 65535 keypoints");
+  prev_desc_ = packDescriptors(prev_all.descriptors);
+  cur_desc_ = packDescriptors(cur_all.descriptors);
+  row_best_.assign(static_cast<size_t>(rows_) * k_, 0);
+  col_best_.assign(static_cast<size_t>(cols_) * k_, 0);
+  row_n_.assign(rows_, 0);
+  col_n_.assign(cols_, 0);
+  // Keys (distance << 16 | index) order by distance, then by index: the tie rule of matching.
+  auto insert = [&](uint32_t* list, uint8_t& n, uint32_t key) {
+    if (n == k_ && key >= list[n - 1]) return;
+    int pos = (n < k_) ? n++ : n - 1;
+    while (pos > 0 && list[pos - 1] > key) {
+      list[pos] = list[pos - 1];
+      --pos;
+    }
+    list[pos] = key;
+  };
+  for (int i = 0; i < rows_; ++i) {
+    const uint64_t* da = &prev_desc_[static_cast<size_t>(i) * kWords];
+    for (int j = 0; j < cols_; ++j) {
+      const uint32_t d = static_cast<uint32_t>(hamming(da, &cur_desc_[static_cast<size_t>(j) * kWords]));
+      insert(&row_best_[static_cast<size_t>(i) * k_], row_n_[i], (d << 16) | static_cast<uint32_t>(j));
+      insert(&col_best_[static_cast<size_t>(j) * k_], col_n_[j], (d << 16) | static_cast<uint32_t>(i));
+    }
+  }
+}
+
+size_t DistanceTable::bytes() const {
+  return (prev_desc_.size() + cur_desc_.size()) * 8 + (row_best_.size() + col_best_.size()) * 4 + row_n_.size() + col_n_.size();
+}
+
+std::vector<Match> DistanceTable::crossCheckMatch(const FrameFeatures& prev_sub, const FrameFeatures& cur_sub,
+                                                  int max_hamming) const {
+  std::vector<Match> out;
+  const int n = prev_sub.size(), m = cur_sub.size();
+  if (n == 0 || m == 0) return out;
+  // Position of each full-set index in the subsets (-1 = filtered out).
+  std::vector<int> prev_pos(rows_, -1), cur_pos(cols_, -1);
+  for (int i = 0; i < n; ++i) prev_pos.at(prev_sub.source_index[i]) = i;
+  for (int j = 0; j < m; ++j) cur_pos.at(cur_sub.source_index[j]) = j;
+
+  // Best in the subset from the sorted candidate list; when every listed candidate was filtered
+  // out and the list was full, fall back to the descriptors.
+  auto best_of = [&](const std::vector<uint32_t>& lists, const std::vector<uint8_t>& counts, int src,
+                     const std::vector<int>& pos, const std::vector<uint64_t>& own, const std::vector<uint64_t>& other,
+                     const std::vector<int>& other_rows, int* dist) {
+    const uint32_t* list = &lists[static_cast<size_t>(src) * k_];
+    for (int c = 0; c < counts[src]; ++c) {
+      const int idx = static_cast<int>(list[c] & 0xffff);
+      if (pos[idx] >= 0) {
+        *dist = static_cast<int>(list[c] >> 16);
+        return pos[idx];
+      }
+    }
+    if (counts[src] < k_) return -1;  // the list held every candidate, none is in the subset
+    const uint64_t* d0 = &own[static_cast<size_t>(src) * kWords];
+    int bd = 1 << 30, bj = -1;
+    for (size_t j = 0; j < other_rows.size(); ++j) {
+      const int d = hamming(d0, &other[static_cast<size_t>(other_rows[j]) * kWords]);
+      if (d < bd) {
+        bd = d;
+        bj = static_cast<int>(j);
+      }
+    }
+    *dist = bd;
+    return bj;
+  };
+  std::vector<int> bwd(m, -1);
+  for (int j = 0; j < m; ++j) {
+    int d = 0;
+    bwd[j] = best_of(col_best_, col_n_, cur_sub.source_index[j], prev_pos, cur_desc_, prev_desc_, prev_sub.source_index, &d);
+  }
+  for (int i = 0; i < n; ++i) {
+    int d = 0;
+    const int j = best_of(row_best_, row_n_, prev_sub.source_index[i], cur_pos, prev_desc_, cur_desc_, cur_sub.source_index, &d);
+    if (j >= 0 && bwd[j] == i && d <= max_hamming) out.push_back({i, j, d});
+  }
+  return out;
+}
+
+}  // namespace rgbdvo

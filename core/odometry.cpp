@@ -1,0 +1,179 @@
+#include "core/odometry.hpp"
+
+#include "core/kabsch.hpp"
+
+#include <chrono>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+}  // namespace
+
+const char* toString(VoStatus s) {
+  switch (s) {
+    case VoStatus::kSuccess: return "SUCCESS";
+    case VoStatus::kFirstFrame: return "FIRST_FRAME";
+    case VoStatus::kInsufficientFeatures: return "INSUFFICIENT_FEATURES";
+    case VoStatus::kInsufficientMatches: return "INSUFFICIENT_MATCHES";
+    case VoStatus::kRansacFailed: return "RANSAC_FAILED";
+    case VoStatus::kBadFrame: return "BAD_FRAME";
+  }
+  return "UNKNOWN";
+}
+
+uint64_t frameSeed(uint64_t seed, uint64_t seq) {
+  uint64_t z = seed * 0x9E3779B97F4A7C15ull + seq + 0x632BE59BD9B4E019ull;
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return z ^ (z >> 31);
+}
+
+Odometry::Odometry(const CameraIntrinsics& cam, const VoParams& params) : cam_(cam), params_(params) {
+  if (std::string e = cam.validate(); !e.empty()) throw std::invalid_argument(e);
+  if (std::string e = validate(params); !e.empty()) throw std::invalid_argument(e);
+}
+
+void Odometry::setParams(const VoParams& p) {
+  if (std::string e = validate(p); !e.empty()) throw std::invalid_argument(e);
+  params_ = p;
+  ++params_version_;
+}
+
+void Odometry::reset() {
+  ref_.reset();
+  T_world_ref_.setIdentity();
+  T_world_last_.setIdentity();
+  failed_streak_ = 0;
+}
+
+FrameResult Odometry::process(const Frame& f) {
+  const auto t0 = Clock::now();
+  FrameResult r;
+  r.seq = f.seq;
+  r.utime = f.utime;
+  r.params_version = params_version_;
+  if (std::string e = validateFrame(f, cam_.width, cam_.height); !e.empty()) {
+    r.status = VoStatus::kBadFrame;
+    r.reason = e;
+    r.T_world_cur = T_world_ref_;
+    T_world_last_ = T_world_ref_;
+    r.times.total = msSince(t0);
+    return r;
+  }
+  FrameFeatures feats = extractFeatures(f, cam_, params_);
+  r = processFeatures(std::move(feats));
+  r.times.total = msSince(t0);
+  return r;
+}
+
+FrameResult Odometry::processFeatures(FrameFeatures cur) {
+  const auto t0 = Clock::now();
+  FrameResult r;
+  r.seq = cur.seq;
+  r.utime = cur.utime;
+  r.params_version = params_version_;
+  r.times.detect = cur.detect_ms;
+  r.times.depth = cur.depth_ms;
+  r = track(std::move(cur), r);
+  T_world_last_ = r.T_world_cur;
+  r.times.total = r.times.detect + r.times.depth + msSince(t0);
+  return r;
+}
+
+FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
+  const VoParams& p = params_;
+  r.n_detected = cur.n_detected;
+  r.n_with_depth = cur.size();
+  r.T_ref_cur.setIdentity();
+  r.T_world_cur = T_world_ref_;
+
+  if (!ref_) {
+    if (cur.size() < p.min_inliers) {
+      r.status = VoStatus::kInsufficientFeatures;
+      r.reason = std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers) + " for a reference";
+      return r;
+    }
+    r.status = VoStatus::kFirstFrame;
+    r.ref_seq = cur.seq;
+    ref_ = std::move(cur);
+    return r;
+  }
+  r.ref_seq = ref_->seq;
+
+  auto fail = [&](VoStatus s, std::string why) {
+    r.status = s;
+    r.reason = std::move(why);
+    // Pose held at the reference; the reference is kept so the next frame can bridge this one,
+    // unless failures keep coming (then the newest frame with features becomes the reference).
+    if (++failed_streak_ > p.max_failed_streak && cur.size() >= p.min_inliers) {
+      ref_ = std::move(cur);
+      failed_streak_ = 0;
+      r.reference_reset = true;
+    }
+    return r;
+  };
+
+  if (cur.size() < p.min_inliers)
+    return fail(VoStatus::kInsufficientFeatures, std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers));
+
+  auto t = Clock::now();
+  const std::vector<Match> matches = matcher_ ? matcher_(*ref_, cur, p.max_hamming) : crossCheckMatch(*ref_, cur, p.max_hamming);
+  r.times.match = msSince(t);
+  r.n_matched = static_cast<int>(matches.size());
+  if (r.n_matched < p.min_inliers)
+    return fail(VoStatus::kInsufficientMatches, std::to_string(r.n_matched) + " matches, need " + std::to_string(p.min_inliers));
+
+  // src: current-frame points, dst: reference points, so the fit is T_ref_cur.
+  std::vector<Eigen::Vector3d> src, dst;
+  src.reserve(matches.size());
+  dst.reserve(matches.size());
+  std::vector<int> all(matches.size());
+  for (size_t k = 0; k < matches.size(); ++k) {
+    src.push_back(cur.points[matches[k].cur]);
+    dst.push_back(ref_->points[matches[k].prev]);
+    all[k] = static_cast<int>(k);
+  }
+  std::mt19937_64 rng(frameSeed(p.seed, cur.seq));
+
+  t = Clock::now();
+  RansacOptions o1{p.d_e1_m, p.gamma_o1, p.ransac_draws, p.ransac_growth, p.ransac_max_raises};
+  const RansacResult l1 = ransacKabsch(src, dst, all, o1, rng);
+  r.times.ransac1 = msSince(t);
+  r.d_e1_used_m = l1.threshold_m;
+  r.raises1 = l1.raises;
+  r.n_loop1 = static_cast<int>(l1.inliers.size());
+  if (!l1.ok || r.n_loop1 < p.min_inliers)
+    return fail(VoStatus::kRansacFailed, "loop 1: no candidate reached gamma_o1 up to d_E1 = " + std::to_string(l1.threshold_m) + " m");
+
+  t = Clock::now();
+  RansacOptions o2{p.d_e2_m, p.gamma_o2, p.ransac_draws, p.ransac_growth, p.ransac_max_raises};
+  const RansacResult l2 = ransacKabsch(src, dst, l1.inliers, o2, rng);
+  r.times.ransac2 = msSince(t);
+  r.d_e2_used_m = l2.threshold_m;
+  r.raises2 = l2.raises;
+  r.n_loop2 = static_cast<int>(l2.inliers.size());
+  if (!l2.ok || r.n_loop2 < p.min_inliers)
+    return fail(VoStatus::kRansacFailed, "loop 2: no candidate reached gamma_o2 up to d_E2 = " + std::to_string(l2.threshold_m) + " m");
+
+  t = Clock::now();
+  Eigen::Isometry3d T_ref_cur;
+  if (!kabsch(src, dst, l2.inliers, &T_ref_cur))
+    return fail(VoStatus::kRansacFailed, "final Kabsch degenerate (collinear survivors)");
+  r.residual_rms_m = residualRms(src, dst, l2.inliers, T_ref_cur);
+  r.times.refine = msSince(t);
+
+  r.status = VoStatus::kSuccess;
+  r.T_ref_cur = T_ref_cur;
+  r.T_world_cur = T_world_ref_ * T_ref_cur;
+  T_world_ref_ = r.T_world_cur;
+  ref_ = std::move(cur);
+  failed_streak_ = 0;
+  return r;
+}
+
+}  // namespace rgbdvo
