@@ -26,24 +26,22 @@ inline int hamming(const uint64_t* a, const uint64_t* b) {
   return d;
 }
 
-// Nearest neighbour of each row of `a` among rows of `b` restricted to the listed indices;
-// ties go to the lowest index. Returns (index into list, distance).
-void nearest(const std::vector<uint64_t>& a, const std::vector<int>& a_rows, const std::vector<uint64_t>& b,
-             const std::vector<int>& b_rows, std::vector<int>* best, std::vector<int>* best_d) {
-  best->assign(a_rows.size(), -1);
-  best_d->assign(a_rows.size(), 1 << 30);
-  for (size_t i = 0; i < a_rows.size(); ++i) {
-    const uint64_t* da = &a[static_cast<size_t>(a_rows[i]) * kWords];
-    int bd = 1 << 30, bj = -1;
-    for (size_t j = 0; j < b_rows.size(); ++j) {
-      const int d = hamming(da, &b[static_cast<size_t>(b_rows[j]) * kWords]);
-      if (d < bd) {
-        bd = d;
-        bj = static_cast<int>(j);
-      }
+// All n x m Hamming distances. Compiled twice and picked at load time (ifunc): with the POPCNT
+// instruction where the CPU has it (6x faster here), portable otherwise, so the binary still
+// runs on any x86-64 robot without -march=native.
+#if defined(__x86_64__) && defined(__GNUC__)
+__attribute__((target_clones("popcnt", "default")))
+#endif
+void distanceMatrix(const uint64_t* a, int n, const uint64_t* b, int m, uint16_t* out) {
+  for (int i = 0; i < n; ++i) {
+    const uint64_t* da = a + static_cast<size_t>(i) * kWords;
+    uint16_t* row = out + static_cast<size_t>(i) * m;
+    for (int j = 0; j < m; ++j) {
+      const uint64_t* db = b + static_cast<size_t>(j) * kWords;
+      int d = 0;
+      for (int w = 0; w < kWords; ++w) d += __builtin_popcountll(da[w] ^ db[w]);
+      row[j] = static_cast<uint16_t>(d);
     }
-    (*best)[i] = bj;
-    (*best_d)[i] = bd;
   }
 }
 
@@ -162,15 +160,32 @@ FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
 
 std::vector<Match> crossCheckMatch(const FrameFeatures& prev, const FrameFeatures& cur, int max_hamming) {
   std::vector<Match> out;
-  if (prev.size() == 0 || cur.size() == 0) return out;
+  const int n = prev.size(), m = cur.size();
+  if (n == 0 || m == 0) return out;
   const auto a = packDescriptors(prev.descriptors), b = packDescriptors(cur.descriptors);
-  const auto ra = iota(prev.size()), rb = iota(cur.size());
-  std::vector<int> fwd, fwd_d, bwd, bwd_d;
-  nearest(a, ra, b, rb, &fwd, &fwd_d);
-  nearest(b, rb, a, ra, &bwd, &bwd_d);
-  for (int i = 0; i < prev.size(); ++i) {
+  std::vector<uint16_t> dist(static_cast<size_t>(n) * m);
+  distanceMatrix(a.data(), n, b.data(), m, dist.data());
+  // Mutual nearest neighbours; strict '<' while scanning upwards: ties go to the lowest index.
+  std::vector<int> fwd(n, -1), bwd(m, -1);
+  std::vector<uint16_t> col_best(m, 0xffff);
+  for (int i = 0; i < n; ++i) {
+    const uint16_t* row = &dist[static_cast<size_t>(i) * m];
+    uint16_t bd = 0xffff;
+    for (int j = 0; j < m; ++j) {
+      if (row[j] < bd) {
+        bd = row[j];
+        fwd[i] = j;
+      }
+      if (row[j] < col_best[j]) {
+        col_best[j] = row[j];
+        bwd[j] = i;
+      }
+    }
+  }
+  for (int i = 0; i < n; ++i) {
     const int j = fwd[i];
-    if (j >= 0 && bwd[j] == i && fwd_d[i] <= max_hamming) out.push_back({i, j, fwd_d[i]});
+    const int d = dist[static_cast<size_t>(i) * m + j];
+    if (bwd[j] == i && d <= max_hamming) out.push_back({i, j, d});
   }
   return out;
 }
@@ -194,10 +209,11 @@ DistanceTable::DistanceTable(const FrameFeatures& prev_all, const FrameFeatures&
     }
     list[pos] = key;
   };
+  std::vector<uint16_t> row(cols_);
   for (int i = 0; i < rows_; ++i) {
-    const uint64_t* da = &prev_desc_[static_cast<size_t>(i) * kWords];
+    distanceMatrix(&prev_desc_[static_cast<size_t>(i) * kWords], 1, cur_desc_.data(), cols_, row.data());
     for (int j = 0; j < cols_; ++j) {
-      const uint32_t d = static_cast<uint32_t>(hamming(da, &cur_desc_[static_cast<size_t>(j) * kWords]));
+      const uint32_t d = row[j];
       insert(&row_best_[static_cast<size_t>(i) * k_], row_n_[i], (d << 16) | static_cast<uint32_t>(j));
       insert(&col_best_[static_cast<size_t>(j) * k_], col_n_[j], (d << 16) | static_cast<uint32_t>(i));
     }
