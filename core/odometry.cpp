@@ -60,12 +60,20 @@ FrameResult Odometry::process(const Frame& f) {
   if (std::string e = validateFrame(f, cam_.width, cam_.height); !e.empty()) {
     r.status = VoStatus::kBadFrame;
     r.reason = e;
+    last_detection_.reset();
     r.T_world_cur = T_world_ref_;
     T_world_last_ = T_world_ref_;
     r.times.total = msSince(t0);
     return r;
   }
-  FrameFeatures feats = extractFeatures(f, cam_, params_);
+  const bool floor = params_.detect_floor_tau > 0 && params_.detect_floor_tau < params_.tau_a;
+  VoParams det = params_;
+  if (floor) det.tau_a = params_.detect_floor_tau;
+  auto all = std::make_shared<const FrameFeatures>(extractFeatures(f, cam_, det));
+  last_detection_ = all;
+  FrameFeatures feats = floor ? selectByResponse(*all, params_.tau_a) : *all;
+  feats.detect_ms = all->detect_ms;
+  feats.depth_ms = all->depth_ms;
   r = processFeatures(std::move(feats));
   r.times.total = msSince(t0);
   return r;

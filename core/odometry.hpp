@@ -23,6 +23,7 @@
 
 #include <Eigen/Geometry>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 
@@ -100,6 +101,9 @@ class Odometry {
   /// Features of the frame the next frame is matched against (nullptr before the first).
   const FrameFeatures* reference() const { return ref_ ? &*ref_ : nullptr; }
   const Eigen::Isometry3d& pose() const { return T_world_last_; }
+  /// Everything the last process() detected: at detect_floor_tau when that is set, else at
+  /// tau_a (nullptr before the first frame or after a bad frame). Shared, immutable.
+  std::shared_ptr<const FrameFeatures> lastDetection() const { return last_detection_; }
   void reset();
 
  private:
@@ -110,6 +114,7 @@ class Odometry {
   int params_version_ = 0;
   Matcher matcher_;
   std::optional<FrameFeatures> ref_;
+  std::shared_ptr<const FrameFeatures> last_detection_;
   Eigen::Isometry3d T_world_ref_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   int failed_streak_ = 0;

@@ -24,6 +24,10 @@ struct VoParams {
   int akaze_octaves = 4;          ///< scale-space octaves
   int akaze_sublevels = 4;        ///< sublevels per octave
   int akaze_diffusivity = 1;      ///< 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER (OpenCV enum)
+  /// When > 0 and below tau_a: detect at this threshold and keep the keypoints whose response
+  /// passes tau_a (same result up to AKAZE's non-maximum suppression). The full set is kept as
+  /// Odometry::lastDetection() so an on-line tuner can try lower thresholds without detecting again.
+  double detect_floor_tau = 0;
 
   // --- depth validity ---
   double min_depth_m = 0.4;       ///< nearer depth is treated as invalid, metres

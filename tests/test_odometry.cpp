@@ -209,3 +209,26 @@ TEST_CASE("DistanceTable gives exactly the brute-force cross-checked matches on 
       }
   }
 }
+
+TEST_CASE("Detecting at a lower floor and selecting by response keeps the trajectory", "[odometry][cache]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
+  const auto frames = loadTum(dir, 15);
+  const CameraIntrinsics cam = CameraIntrinsics::preset("ros_default");
+  VoParams p = namedParams("op2");
+  Odometry direct(cam, p);
+  p.detect_floor_tau = 0.0003;
+  Odometry floored(cam, p);
+  double worst_t = 0;
+  for (const auto& f : frames) {
+    const FrameResult a = direct.process(f), b = floored.process(f);
+    REQUIRE(floored.lastDetection());
+    CHECK(floored.lastDetection()->n_detected >= b.n_detected);
+    CHECK(floored.lastDetection()->tau_a == Approx(0.0003));
+    worst_t = std::max(worst_t, (a.T_world_cur.translation() - b.T_world_cur.translation()).norm());
+  }
+  // Not bit-exact: in about a third of the frames AKAZE's non-maximum suppression keeps one
+  // extra keypoint (of ~750) at the lower threshold, which shifts match indices and so the
+  // RANSAC draws; the trajectory then moves by about what a different seed does (~2 mm here).
+  INFO("largest position difference " << worst_t << " m");
+  CHECK(worst_t < 5e-3);
+}
