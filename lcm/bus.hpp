@@ -1,0 +1,162 @@
+/// The LCM side of rgbdvo: opening a bus with a clear diagnosis, a publisher that never blocks
+/// the VO thread for long, and a listener that counts what arrives.
+///
+/// LCM appears only here (lcm/) and in the generated types (build/lcm_gen/cpp/rgbdvo/*.hpp).
+/// Channels default to RGBDVO_POSE (rgbdvo.pose_t), RGBDVO_ODOMETRY (rgbdvo.odometry_t) and
+/// RGBDVO_TUNING (rgbdvo.tuning_event_t).
+///
+/// URLs: memq:// (in-process only), udpm://ADDR:PORT?ttl=N (needs a multicast route),
+/// file://PATH?mode=w (record a log) or file://PATH?mode=r[&speed=0] (replay one),
+/// tcpq://HOST:PORT (an lcm tcpq server). An empty URL is rejected: LCM would silently fall back
+/// to its default udpm group on the real network.
+#pragma once
+
+#include "core/odometry.hpp"
+#include "tuner/tuning_event.hpp"
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace lcm {
+class LCM;
+}
+
+namespace rgbdvo {
+
+/// Channel names (UPPER_SNAKE).
+struct LcmChannels {
+  std::string pose = "RGBDVO_POSE";
+  std::string odometry = "RGBDVO_ODOMETRY";
+  std::string tuning = "RGBDVO_TUNING";
+};
+
+/// An LCM URL that cannot be opened; the message names the URL and what is missing.
+struct LcmError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// One LCM instance, shared by a publisher and (for memq://) in-process listeners.
+/// LCM's own functions are internally synchronised: publish and handle may run on different
+/// threads.
+class LcmBus {
+ public:
+  /// Opens `url`. Throws LcmError with a one-line diagnosis when LCM is not good(), e.g.
+  /// "LCM udpm://239.255.76.67:7667?ttl=0: no multicast route; udpm needs one: ip route add
+  /// 224.0.0.0/4 dev lo (inside a private namespace), or use memq:// or file://PATH?mode=w".
+  /// LCM's own stderr chatter during the attempt is captured and folded into the message.
+  static std::shared_ptr<LcmBus> open(const std::string& url);
+  ~LcmBus();
+  LcmBus(const LcmBus&) = delete;
+  LcmBus& operator=(const LcmBus&) = delete;
+
+  const std::string& url() const { return url_; }
+  /// "memq", "udpm", "file", "tcpq".
+  const std::string& provider() const { return provider_; }
+  /// True for file://...?mode=r (replay of a log; handle() returns < 0 at its end).
+  bool isLogReader() const { return log_reader_; }
+  /// The underlying instance (include <lcm/lcm-cpp.hpp> to use it).
+  lcm::LCM& lcm() { return *lcm_; }
+
+ private:
+  LcmBus() = default;
+  std::unique_ptr<lcm::LCM> lcm_;
+  std::string url_, provider_;
+  bool log_reader_ = false;
+};
+
+/// Counters of a publisher.
+struct PublisherStats {
+  uint64_t queued = 0;          ///< messages accepted into the queue (a frame is 2: pose + odometry)
+  uint64_t published = 0;       ///< messages handed to LCM successfully
+  uint64_t dropped_full = 0;    ///< messages refused because the queue was full
+  uint64_t publish_errors = 0;  ///< lcm publish returned an error
+};
+
+/// Publishes frame results and tuning events from a dedicated thread. The caller's cost is
+/// filling two fixed-size structs and a mutex-guarded push; when the queue is full the message
+/// is dropped and counted (the VO thread never waits for the network).
+class LcmPublisher {
+ public:
+  /// `capacity`: messages buffered (>= 2). Throws std::invalid_argument for a null bus.
+  LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, size_t capacity = 256);
+  ~LcmPublisher();  ///< flushes (up to 2 s) and joins the thread
+  LcmPublisher(const LcmPublisher&) = delete;
+  LcmPublisher& operator=(const LcmPublisher&) = delete;
+
+  /// Queues the frame's pose_t and odometry_t. `dropped_frames` / `skipped_frames` are the
+  /// runtime's running totals. Returns false when the queue was full (both dropped, counted).
+  bool publishFrame(const FrameResult& r, uint64_t dropped_frames, uint64_t skipped_frames);
+  /// Queues a tuning_event_t. Returns false when the queue was full.
+  bool publishTuning(const TuningEvent& e);
+  /// Waits until everything queued has been handed to LCM, at most `timeout_s`. True if drained.
+  bool flush(double timeout_s = 2.0);
+  PublisherStats stats() const;
+  const LcmChannels& channels() const;
+  const std::shared_ptr<LcmBus>& bus() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// What a listener has seen so far.
+struct ListenerStats {
+  uint64_t n_pose = 0, n_odometry = 0, n_tuning = 0;
+  uint64_t decode_errors = 0;      ///< messages on our channels that did not decode
+  // odometry sequence numbers
+  bool have_seq = false;
+  int64_t first_seq = 0, last_seq = 0;
+  uint64_t gaps = 0;               ///< times seq jumped by more than 1
+  uint64_t missing = 0;            ///< sum over jumps of the frames not seen
+  uint64_t out_of_order = 0;       ///< seq not above the previous one
+  // latest pose
+  bool have_pose = false;
+  int64_t pose_utime = 0;
+  std::array<double, 3> pos{};
+  std::array<double, 4> orientation{{1, 0, 0, 0}};  ///< w, x, y, z
+  // latest odometry
+  int64_t odo_utime = 0;
+  int status = 0;
+  int n_loop2 = 0;
+  int64_t dropped_frames = 0, skipped_frames = 0;
+  int params_version = 0;
+  double t_total_ms = 0;
+  // latest tuning event
+  bool have_tuning = false;
+  int tuning_kind = 0;
+  int64_t tuning_job = 0;
+  int tuning_evaluations = 0;
+  double tuning_fitness_after = 0;
+  std::string tuning_message;
+};
+
+/// Subscribes to the three channels of a bus and keeps ListenerStats (and, on request, every
+/// odometry seq and pose/odometry utime, for tests).
+class LcmListener {
+ public:
+  LcmListener(std::shared_ptr<LcmBus> bus, LcmChannels channels, bool keep_history = false);
+  ~LcmListener();
+  LcmListener(const LcmListener&) = delete;
+  LcmListener& operator=(const LcmListener&) = delete;
+
+  /// Dispatches messages for at most `timeout_ms`. Returns > 0 when one was handled, 0 on
+  /// timeout, < 0 on error or at the end of a replayed log.
+  int handle(int timeout_ms);
+  ListenerStats stats() const;
+  std::vector<int64_t> odometrySeqs() const;
+  std::vector<int64_t> odometryUtimes() const;
+  std::vector<int64_t> poseUtimes() const;
+  /// Name of an odometry_t status code ("SUCCESS", "RANSAC_FAILED", ...).
+  static const char* statusName(int status);
+  static const char* tuningKindName(int kind);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rgbdvo

@@ -1,0 +1,409 @@
+#include "tools/app/runtime.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <condition_variable>
+#include <csignal>
+#include <deque>
+#include <optional>
+#include <pthread.h>
+#include <random>
+#include <stdexcept>
+#include <thread>
+
+namespace rgbdvo {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+// Timing samples kept for the summary: beyond this, reservoir sampling keeps the memory of a
+// long live run flat while the medians stay representative.
+constexpr size_t kMaxTimingSamples = 20000;
+}  // namespace
+
+// ----------------------------------------------------------------------------------- the queue
+
+struct Runtime::Queue {
+  enum class Kind { kFrame, kBad, kEnd, kFailed };
+  struct Item {
+    Kind kind = Kind::kEnd;
+    Frame frame;
+    std::string error;
+  };
+
+  explicit Queue(size_t cap) : capacity(cap) {}
+
+  /// Frame or bad-frame notice. drop_oldest: evict the oldest queued item when full (counted);
+  /// else wait for room (or a stop).
+  void push(Item&& it, bool drop_oldest) {
+    std::unique_lock<std::mutex> lk(mu);
+    if (drop_oldest) {
+      while (items.size() >= capacity) {
+        // The oldest item is never a sentinel: a sentinel is the last thing ever pushed.
+        if (items.front().kind == Kind::kFrame) dropped.fetch_add(1);
+        items.pop_front();
+      }
+    } else {
+      not_full.wait(lk, [&] { return items.size() < capacity || stopping; });
+      if (stopping) return;
+    }
+    items.push_back(std::move(it));
+    lk.unlock();
+    not_empty.notify_one();
+  }
+
+  /// End-of-stream sentinel (kEnd / kFailed): never dropped, never waits.
+  void pushSentinel(Item&& it) {
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      items.push_back(std::move(it));
+    }
+    not_empty.notify_one();
+  }
+
+  /// Waits for an item or a poke. Returns nullopt when poked (or stopping) with nothing queued.
+  std::optional<Item> pop() {
+    std::unique_lock<std::mutex> lk(mu);
+    not_empty.wait(lk, [&] { return !items.empty() || poked || stopping; });
+    poked = false;
+    if (items.empty()) return std::nullopt;
+    Item it = std::move(items.front());
+    items.pop_front();
+    lk.unlock();
+    not_full.notify_one();
+    return it;
+  }
+
+  /// Wakes the consumer (pending parameters or events to handle).
+  void poke() {
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      poked = true;
+    }
+    not_empty.notify_all();
+  }
+
+  void stop() {
+    {
+      std::lock_guard<std::mutex> lk(mu);
+      stopping = true;
+    }
+    not_empty.notify_all();
+    not_full.notify_all();
+    sleep_cv.notify_all();
+  }
+
+  /// Sleeps until `t` or a stop. Returns false when stopped.
+  bool sleepUntil(Clock::time_point t) {
+    std::unique_lock<std::mutex> lk(mu);
+    return !sleep_cv.wait_until(lk, t, [&] { return stopping; });
+  }
+
+  /// Removes everything; returns the number of frames removed.
+  uint64_t clear() {
+    std::lock_guard<std::mutex> lk(mu);
+    uint64_t n = 0;
+    for (const Item& it : items) n += it.kind == Kind::kFrame;
+    items.clear();
+    not_full.notify_all();
+    return n;
+  }
+
+  const size_t capacity;
+  std::mutex mu;
+  std::condition_variable not_empty, not_full, sleep_cv;
+  std::deque<Item> items;
+  bool poked = false;
+  bool stopping = false;
+  std::atomic<uint64_t> dropped{0};
+};
+
+// ------------------------------------------------------------------------------------- summary
+
+StageTimesMs RunSummary::medianStages() const {
+  StageTimesMs m;
+  if (stage_times.empty()) return m;
+  auto med = [&](double StageTimesMs::*f) {
+    std::vector<double> v;
+    v.reserve(stage_times.size());
+    for (const auto& s : stage_times) v.push_back(s.*f);
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+    return v[v.size() / 2];
+  };
+  m.detect = med(&StageTimesMs::detect);
+  m.depth = med(&StageTimesMs::depth);
+  m.match = med(&StageTimesMs::match);
+  m.ransac1 = med(&StageTimesMs::ransac1);
+  m.ransac2 = med(&StageTimesMs::ransac2);
+  m.refine = med(&StageTimesMs::refine);
+  m.total = med(&StageTimesMs::total);
+  return m;
+}
+
+// ------------------------------------------------------------------------------------- runtime
+
+Runtime::Runtime(std::unique_ptr<FrameSource> source, const CameraIntrinsics& camera, const VoParams& params,
+                 RuntimeOptions options)
+    : source_(std::move(source)), camera_(camera), opt_(options) {
+  if (!source_) throw std::invalid_argument("Runtime: null frame source");
+  if (opt_.queue_capacity < 1)
+    throw std::invalid_argument("queue_capacity = " + std::to_string(opt_.queue_capacity) + ": must be >= 1");
+  odometry_ = std::make_unique<Odometry>(camera_, params);
+  queue_ = std::make_unique<Queue>(opt_.queue_capacity);
+}
+
+Runtime::~Runtime() = default;
+
+void Runtime::addSink(std::shared_ptr<Sink> sink) {
+  if (sink) sinks_.push_back(std::move(sink));
+}
+void Runtime::addFrameHook(FrameHook hook) {
+  if (hook) hooks_.push_back(std::move(hook));
+}
+void Runtime::addTuningEventSink(std::shared_ptr<TuningEventSink> sink) {
+  if (sink) event_sinks_.push_back(std::move(sink));
+}
+
+void Runtime::requestStop() {
+  if (!stop_.exchange(true)) queue_->stop();
+}
+
+void Runtime::setPendingParams(std::shared_ptr<const VoParams> p) {
+  {
+    std::lock_guard<std::mutex> lk(pending_mu_);
+    pending_ = std::move(p);
+  }
+  queue_->poke();
+}
+
+void Runtime::postTuningEvent(TuningEvent e) {
+  {
+    std::lock_guard<std::mutex> lk(pending_mu_);
+    events_.push_back(std::move(e));
+  }
+  queue_->poke();
+}
+
+void Runtime::captureLoop() {
+  const bool drop = opt_.overflow == OverflowPolicy::kDropOldest ||
+                    (opt_.overflow == OverflowPolicy::kAuto && (source_->isLive() || opt_.realtime));
+  const bool pace = opt_.realtime && !source_->isLive();
+  bool have_t0 = false;
+  int64_t utime0 = 0;
+  Clock::time_point wall0;
+  uint64_t n = 0;
+  for (;;) {
+    if (stop_.load()) break;
+    if (opt_.max_frames > 0 && n >= opt_.max_frames) break;
+    SourceItem si;
+    try {
+      si = source_->next();
+    } catch (const std::exception& e) {
+      si.kind = SourceItem::Kind::kFailed;
+      si.error = e.what();
+    }
+    if (si.kind == SourceItem::Kind::kEnd) break;
+    if (si.kind == SourceItem::Kind::kFailed) {
+      Queue::Item it;
+      it.kind = Queue::Kind::kFailed;
+      it.error = si.error.empty() ? "source failed" : si.error;
+      queue_->pushSentinel(std::move(it));
+      return;
+    }
+    ++n;
+    captured_.store(n);
+    Queue::Item it;
+    if (si.kind == SourceItem::Kind::kBadFrame) {
+      it.kind = Queue::Kind::kBad;
+      it.error = si.error;
+    } else {
+      it.kind = Queue::Kind::kFrame;
+      if (pace) {
+        if (!have_t0) {
+          have_t0 = true;
+          utime0 = si.frame.utime;
+          wall0 = Clock::now();
+        } else if (!queue_->sleepUntil(wall0 + std::chrono::microseconds(si.frame.utime - utime0))) {
+          break;
+        }
+      }
+      it.frame = std::move(si.frame);
+    }
+    queue_->push(std::move(it), drop);
+  }
+  Queue::Item end;
+  end.kind = Queue::Kind::kEnd;
+  queue_->pushSentinel(std::move(end));
+}
+
+void Runtime::applyPending(RunSummary& s) {
+  std::shared_ptr<const VoParams> p;
+  {
+    std::lock_guard<std::mutex> lk(pending_mu_);
+    p = std::move(pending_);
+    pending_.reset();
+  }
+  ++s.pending_seen;
+  if (!p) return;
+  try {
+    odometry_->setParams(*p);
+    ++counters_.params_applied;
+  } catch (const std::exception& e) {
+    ++counters_.params_rejected;
+    const std::string msg = std::string("pending parameters rejected: ") + e.what();
+    for (auto& sink : sinks_) sink->onWarning(msg);
+  }
+}
+
+void Runtime::drainEvents() {
+  std::vector<TuningEvent> ev;
+  {
+    std::lock_guard<std::mutex> lk(pending_mu_);
+    ev.swap(events_);
+  }
+  for (const TuningEvent& e : ev) {
+    for (auto& sink : sinks_) sink->onTuningEvent(e);
+    for (auto& sink : event_sinks_) sink->onTuningEvent(e);
+  }
+}
+
+void Runtime::voLoop(RunSummary& s) {
+  std::mt19937_64 reservoir_rng(0x5eed);
+  uint64_t timed = 0;
+  for (;;) {
+    applyPending(s);
+    drainEvents();
+    if (stop_.load()) {
+      s.stopped = true;
+      break;
+    }
+    std::optional<Queue::Item> it = queue_->pop();
+    if (!it) continue;
+    if (it->kind == Queue::Kind::kEnd) break;
+    if (it->kind == Queue::Kind::kFailed) {
+      s.failed = true;
+      s.failure = it->error;
+      break;
+    }
+    counters_.captured = captured_.load();
+    counters_.dropped = queue_->dropped.load();
+    if (it->kind == Queue::Kind::kBad) {
+      ++counters_.skipped;
+      const std::string msg = "skipped bad frame: " + it->error;
+      for (auto& sink : sinks_) sink->onWarning(msg);
+      continue;
+    }
+    const auto t0 = Clock::now();
+    VoThreadTiming vt;
+    FrameResult r;
+    try {
+      r = odometry_->process(it->frame);
+    } catch (const std::exception& e) {
+      s.failed = true;
+      s.failure = "frame " + std::to_string(it->frame.seq) + " (" + it->frame.source_name + "): odometry: " + e.what();
+      break;
+    }
+    vt.process_ms = msSince(t0);
+    const auto t1 = Clock::now();
+    for (auto& hook : hooks_) hook(r, odometry_->reference(), it->frame);
+    vt.hooks_ms = msSince(t1);
+    ++counters_.processed;
+    ++s.by_status[r.status];
+    const auto t2 = Clock::now();
+    for (auto& sink : sinks_) sink->onFrame(r, counters_);
+    vt.sinks_ms = msSince(t2);
+    vt.total_ms = msSince(t0);
+    ++timed;
+    if (s.stage_times.size() < kMaxTimingSamples) {
+      s.stage_times.push_back(r.times);
+      s.vo_timing.push_back(vt);
+    } else {
+      const uint64_t j = std::uniform_int_distribution<uint64_t>(0, timed - 1)(reservoir_rng);
+      if (j < kMaxTimingSamples) {
+        s.stage_times[j] = r.times;
+        s.vo_timing[j] = vt;
+      }
+    }
+  }
+  if (stop_.load()) s.stopped = true;
+  counters_.discarded_at_stop += queue_->clear();
+  counters_.captured = captured_.load();
+  counters_.dropped = queue_->dropped.load();
+  // Last chance for events posted while we were finishing (e.g. a tuner's ABORTED on shutdown).
+  drainEvents();
+}
+
+RunSummary Runtime::run() {
+  if (ran_) throw std::logic_error("Runtime::run called twice");
+  ran_ = true;
+  RunSummary s;
+  const auto t0 = Clock::now();
+  for (auto& sink : sinks_) sink->onStart(source_->describe(), camera_);
+  std::thread capture([this] { captureLoop(); });
+  std::string sink_error;
+  std::thread vo([&] {
+    try {
+      voLoop(s);
+    } catch (const std::exception& e) {
+      // A sink or hook threw (disk full, ...): stop cleanly and report it.
+      sink_error = e.what();
+    }
+    // Unblock the capture thread whatever happened (it may wait for room in the queue).
+    stop_.store(true);
+    queue_->stop();
+  });
+  vo.join();
+  capture.join();
+  if (!sink_error.empty() && !s.failed) {
+    s.failed = true;
+    s.failure = sink_error;
+  }
+  for (auto& sink : sinks_) {
+    try {
+      sink->flush();
+    } catch (const std::exception& e) {
+      if (!s.failed) {
+        s.failed = true;
+        s.failure = e.what();
+      }
+    }
+  }
+  s.counters = counters_;
+  s.wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
+  return s;
+}
+
+// ------------------------------------------------------------------------------ SignalStopper
+
+struct SignalStopper::Impl {
+  sigset_t set{}, old{};
+  std::thread thread;
+  std::atomic<bool> done{false};
+};
+
+SignalStopper::SignalStopper(std::function<void(int)> on_signal) : impl_(std::make_unique<Impl>()) {
+  sigemptyset(&impl_->set);
+  sigaddset(&impl_->set, SIGINT);
+  sigaddset(&impl_->set, SIGTERM);
+  pthread_sigmask(SIG_BLOCK, &impl_->set, &impl_->old);
+  impl_->thread = std::thread([this, cb = std::move(on_signal)] {
+    for (;;) {
+      int signo = 0;
+      if (sigwait(&impl_->set, &signo) != 0) continue;
+      if (impl_->done.load()) return;
+      received_.store(signo);
+      if (cb) cb(signo);
+    }
+  });
+}
+
+SignalStopper::~SignalStopper() {
+  impl_->done.store(true);
+  pthread_kill(impl_->thread.native_handle(), SIGTERM);
+  impl_->thread.join();
+  pthread_sigmask(SIG_SETMASK, &impl_->old, nullptr);
+}
+
+}  // namespace rgbdvo

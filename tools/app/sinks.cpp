@@ -1,0 +1,177 @@
+#include "tools/app/sinks.hpp"
+
+#ifdef RGBDVO_HAVE_LCM
+#include "lcm/bus.hpp"
+#endif
+
+#include <Eigen/Geometry>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+// ------------------------------------------------------------------------------ TrajectorySink
+
+TrajectorySink::TrajectorySink(const std::string& path) : writer_(path) {}
+
+void TrajectorySink::onFrame(const FrameResult& r, const RunCounters&) {
+  if (r.status == VoStatus::kBadFrame) return;
+  writer_.write(r.utime, r.T_world_cur);
+}
+
+void TrajectorySink::flush() { writer_.flush(); }
+
+// -------------------------------------------------------------------------------- StatsCsvSink
+
+std::string StatsCsvSink::header() {
+  return "seq,utime,status,reason,n_detected,n_with_depth,n_matched,n_loop1,n_loop2,"
+         "d_e1_used_m,d_e2_used_m,raises1,raises2,residual_rms_m,reference_reset,ref_seq,params_version,"
+         "ref_cur_tx,ref_cur_ty,ref_cur_tz,ref_cur_qx,ref_cur_qy,ref_cur_qz,ref_cur_qw,"
+         "world_cur_tx,world_cur_ty,world_cur_tz,world_cur_qx,world_cur_qy,world_cur_qz,world_cur_qw,"
+         "t_detect_ms,t_depth_ms,t_match_ms,t_ransac1_ms,t_ransac2_ms,t_refine_ms,t_total_ms,"
+         "captured,processed,dropped,skipped";
+}
+
+StatsCsvSink::StatsCsvSink(const std::string& path) : path_(path) {
+  f_ = std::fopen(path.c_str(), "w");
+  if (!f_) throw std::runtime_error("stats file '" + path + "': cannot open for writing: " + std::strerror(errno));
+  std::fprintf(f_, "%s\n", header().c_str());
+  std::fflush(f_);
+}
+
+StatsCsvSink::~StatsCsvSink() {
+  if (f_) std::fclose(f_);
+}
+
+namespace {
+// CSV field: quoted when it holds a comma, quote or newline.
+std::string csvField(const std::string& s) {
+  if (s.find_first_of(",\"\n") == std::string::npos) return s;
+  std::string q = "\"";
+  for (char ch : s) {
+    if (ch == '"') q += '"';
+    q += ch == '\n' ? ' ' : ch;
+  }
+  return q + "\"";
+}
+void poseFields(std::ostringstream& os, const Eigen::Isometry3d& T) {
+  const Eigen::Quaterniond q(T.rotation());
+  const Eigen::Vector3d t = T.translation();
+  os << ',' << t.x() << ',' << t.y() << ',' << t.z() << ',' << q.x() << ',' << q.y() << ',' << q.z() << ',' << q.w();
+}
+}  // namespace
+
+void StatsCsvSink::onFrame(const FrameResult& r, const RunCounters& c) {
+  std::ostringstream os;
+  os << std::setprecision(9);
+  os << r.seq << ',' << r.utime << ',' << toString(r.status) << ',' << csvField(r.reason) << ',' << r.n_detected
+     << ',' << r.n_with_depth << ',' << r.n_matched << ',' << r.n_loop1 << ',' << r.n_loop2 << ',' << r.d_e1_used_m
+     << ',' << r.d_e2_used_m << ',' << r.raises1 << ',' << r.raises2 << ',' << r.residual_rms_m << ','
+     << (r.reference_reset ? 1 : 0) << ',' << r.ref_seq << ',' << r.params_version;
+  poseFields(os, r.T_ref_cur);
+  poseFields(os, r.T_world_cur);
+  os << std::setprecision(6);
+  os << ',' << r.times.detect << ',' << r.times.depth << ',' << r.times.match << ',' << r.times.ransac1 << ','
+     << r.times.ransac2 << ',' << r.times.refine << ',' << r.times.total;
+  os << ',' << c.captured << ',' << c.processed << ',' << c.dropped << ',' << c.skipped;
+  const std::string line = os.str();
+  if (std::fprintf(f_, "%s\n", line.c_str()) < 0 || std::fflush(f_) != 0)
+    throw std::runtime_error("stats file '" + path_ + "': write failed: " + std::strerror(errno));
+}
+
+void StatsCsvSink::onTuningEvent(const TuningEvent& e) {
+  std::fprintf(f_, "# tuning %s job=%lld trigger=%llu window=%llu..%llu evaluations=%d fitness=%g->%g version=%d %s\n",
+               toString(e.kind), static_cast<long long>(e.job_id), static_cast<unsigned long long>(e.trigger_seq),
+               static_cast<unsigned long long>(e.window_first_seq), static_cast<unsigned long long>(e.window_last_seq),
+               e.evaluations, e.fitness_before, e.fitness_after, e.params_version, e.message.c_str());
+  std::fflush(f_);
+}
+
+void StatsCsvSink::onWarning(const std::string& message) {
+  std::fprintf(f_, "# warning %s\n", message.c_str());
+  std::fflush(f_);
+}
+
+void StatsCsvSink::flush() {
+  if (f_ && std::fflush(f_) != 0)
+    throw std::runtime_error("stats file '" + path_ + "': flush failed: " + std::strerror(errno));
+}
+
+// ------------------------------------------------------------------------------------- LogSink
+
+void LogSink::onTuningEvent(const TuningEvent& e) {
+  os_ << "rgbdvo: tuning " << toString(e.kind) << " job " << e.job_id << " (trigger frame " << e.trigger_seq
+      << ", window " << e.window_first_seq << ".." << e.window_last_seq << ", " << e.evaluations
+      << " evaluations, fitness " << e.fitness_before << " -> " << e.fitness_after << ")"
+      << (e.message.empty() ? "" : ": " + e.message) << "\n";
+}
+
+void LogSink::onWarning(const std::string& message) {
+  ++warnings_;
+  if (warnings_ <= max_lines_) {
+    os_ << "rgbdvo: warning: " << message << "\n";
+    if (warnings_ == max_lines_) os_ << "rgbdvo: further warnings are only counted\n";
+  }
+}
+
+void LogSink::flush() {
+  if (warnings_ > max_lines_) os_ << "rgbdvo: " << warnings_ << " warnings in all\n";
+  os_.flush();
+}
+
+// -------------------------------------------------------------------------------- ProgressSink
+
+void ProgressSink::onStart(const std::string& source, const CameraIntrinsics&) {
+  t0_ = last_ = std::chrono::steady_clock::now();
+  os_ << "rgbdvo: " << source << "\n";
+}
+
+void ProgressSink::onFrame(const FrameResult& r, const RunCounters& c) {
+  (r.status == VoStatus::kSuccess || r.status == VoStatus::kFirstFrame ? n_ok_ : n_failed_)++;
+  const auto now = std::chrono::steady_clock::now();
+  if (printed_ && now - last_ < std::chrono::milliseconds(200)) return;
+  last_ = now;
+  printed_ = true;
+  const double s = std::chrono::duration<double>(now - t0_).count();
+  std::ostringstream os;
+  os << std::fixed << std::setprecision(1) << "\rframe " << r.seq << "  " << (s > 0 ? c.processed / s : 0.0)
+     << " fps  ok " << n_ok_ << "  failed " << n_failed_ << "  dropped " << c.dropped << "  skipped " << c.skipped
+     << "  " << r.times.total << " ms   ";
+  os_ << os.str() << std::flush;
+}
+
+void ProgressSink::flush() {
+  if (printed_) os_ << "\n" << std::flush;
+  printed_ = false;
+}
+
+// ------------------------------------------------------------------------- TrajectoryCollector
+
+void TrajectoryCollector::onFrame(const FrameResult& r, const RunCounters&) {
+  if (r.status == VoStatus::kBadFrame) return;
+  StampedPose p;
+  p.t_s = 1e-6 * static_cast<double>(r.utime);
+  p.T_world_cam = r.T_world_cur;
+  traj_.push_back(p);
+}
+
+// ------------------------------------------------------------------------------------- LcmSink
+
+#ifdef RGBDVO_HAVE_LCM
+LcmSink::LcmSink(std::shared_ptr<LcmPublisher> publisher, double flush_timeout_s)
+    : pub_(std::move(publisher)), flush_timeout_s_(flush_timeout_s) {
+  if (!pub_) throw std::invalid_argument("LcmSink: null publisher");
+}
+
+void LcmSink::onFrame(const FrameResult& r, const RunCounters& c) { pub_->publishFrame(r, c.dropped, c.skipped); }
+
+void LcmSink::onTuningEvent(const TuningEvent& e) { pub_->publishTuning(e); }
+
+void LcmSink::flush() { pub_->flush(flush_timeout_s_); }
+#endif
+
+}  // namespace rgbdvo
