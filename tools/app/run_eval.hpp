@@ -1,0 +1,25 @@
+/// Ground truth for a run and the end-of-run accuracy lines (ATE, RPE).
+#pragma once
+
+#include "core/trajectory.hpp"
+#include "drivers/frame_source.hpp"
+
+#include <ostream>
+#include <string>
+
+namespace rgbdvo {
+
+struct GroundTruth {
+  Trajectory traj;     ///< empty = none known
+  std::string origin;  ///< where it came from (file, scenario), for the report
+};
+
+/// The source's own ground truth when it has one: tum:DIR -> DIR/groundtruth.txt if present.
+/// Throws std::runtime_error when that file exists but does not parse.
+GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource& source);
+
+/// "accuracy: ATE rmse ... m over N poses; RPE(1 s) ... m, ... deg over M pairs (vs ORIGIN)", or
+/// a line saying why there is none. Never throws for a poor match: it reports it.
+void printAccuracy(std::ostream& os, const Trajectory& est, const GroundTruth& gt);
+
+}  // namespace rgbdvo

@@ -1,0 +1,159 @@
+// rgbdvo run: replay a source (or run a live one) through the odometry and the sinks.
+#include "config/config.hpp"
+#include "drivers/frame_source.hpp"
+#include "tools/app/cli.hpp"
+#include "tools/app/report.hpp"
+#include "tools/app/run_eval.hpp"
+#include "tools/app/runtime.hpp"
+#include "tools/app/sinks.hpp"
+#ifdef RGBDVO_HAVE_LCM
+#include "lcm/bus.hpp"
+#endif
+
+#include <atomic>
+#include <csignal>
+#include <filesystem>
+#include <iostream>
+
+using namespace rgbdvo;
+
+namespace {
+
+const char* kHelp = R"(usage: rgbdvo run --source SPEC --trajectory OUT.txt [options]
+
+Runs the odometry on a frame source and writes the camera trajectory (TUM format: timestamp
+tx ty tz qx qy qz qw, camera to world), per-frame stats, and optionally publishes over LCM.
+At the end it prints frames, failures by status, dropped/skipped counts, median ms per stage,
+and ATE/RPE when ground truth is known (--gt, or the source's own).
+
+  --source SPEC        tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
+  --config FILE        run configuration (see config/rgbdvo.yaml); options below override it
+  --params P           manual | op1 | op2 | FILE (YAML parameter file)
+  --trajectory OUT     TUM trajectory, written and flushed line by line (required)
+  --stats OUT.csv      one row per frame: every result field, stage times, counters
+  --lcm URL            publish rgbdvo.pose_t / odometry_t / tuning_event_t: memq://,
+                       udpm://239.255.76.67:7667?ttl=0 (needs a multicast route),
+                       file://LOG?mode=w (record a log)
+  --realtime           pace replay at the recorded rate (frames are then dropped, oldest
+                       first, when the VO falls behind; without it replay processes every frame)
+  --queue N            frames buffered between capture and VO (default 4)
+  --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or YAML file
+  --seed S             RANSAC seed (and synthetic sources' seed)
+  --frames N           stop after N frames
+  --gt GT.txt          ground truth (TUM format) for ATE/RPE
+  --quiet              no progress line
+Exit codes: 0 done (also after SIGINT/SIGTERM: the frame in hand is finished and every output
+flushed), 2 usage error, 1 runtime error (unreadable input, source failure, LCM unreachable).
+)";
+
+std::string sigName(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : std::to_string(s); }
+
+}  // namespace
+
+static int runCommand(const std::vector<std::string>& argv) {
+  if (cli::wantsHelp(argv)) {
+    std::cout << kHelp;
+    return 0;
+  }
+  cli::Args a(argv, {"realtime", "quiet"},
+              {"source", "config", "params", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue"});
+  if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
+
+  RunConfig cfg;
+  if (a.has("config")) cfg = loadRunConfig(a.get("config"));
+  const std::string spec = a.get("source", cfg.source);
+  if (spec.empty()) throw cli::UsageError("missing --source (or `source:` in --config)");
+  const std::string traj_path = a.require("trajectory");
+
+  VoParams params = cfg.params;
+  if (a.has("params")) params = resolveParams(a.get("params"), params);
+  SourceOptions so;
+  if (a.has("seed")) {
+    const long long seed = a.getInt("seed", 0);
+    if (seed < 0) throw cli::UsageError("--seed = " + std::to_string(seed) + ": expected >= 0");
+    params.seed = static_cast<uint64_t>(seed);
+    so.seed = static_cast<uint64_t>(seed);
+  }
+  if (const std::string e = validate(params); !e.empty()) throw std::runtime_error("parameters: " + e);
+  const long long frames = a.getInt("frames", 0);
+  if (frames < 0) throw cli::UsageError("--frames = " + std::to_string(frames) + ": expected >= 0");
+  so.frames = static_cast<int>(frames);
+  bool camera_from_cli = false;
+  if (a.has("camera")) {
+    const std::string c = a.get("camera");
+    camera_from_cli = true;
+    if (std::filesystem::exists(c) || c.find(".yaml") != std::string::npos || c.find(".yml") != std::string::npos)
+      so.camera_file = c;
+    else
+      so.camera_preset = c;
+  }
+  RuntimeOptions ro;
+  const long long queue = a.getInt("queue", cfg.queue_capacity);
+  if (queue < 1) throw cli::UsageError("--queue = " + std::to_string(queue) + ": expected >= 1");
+  ro.queue_capacity = static_cast<size_t>(queue);
+  ro.realtime = a.flag("realtime") || cfg.realtime;
+  ro.max_frames = static_cast<uint64_t>(frames);
+
+  // Signals first: every thread started from here on (LCM, OpenCV, ours) inherits the blocked
+  // mask, so SIGINT/SIGTERM reach only the watcher and never kill a thread mid-write.
+  std::atomic<bool> stop_flag{false};
+  std::atomic<Runtime*> rt_ptr{nullptr};
+  SignalStopper stopper([&](int) {
+    stop_flag.store(true);
+    if (Runtime* p = rt_ptr.load()) p->requestStop();
+  });
+
+  // LCM next: an unreachable URL should fail before any frame is read.
+  const std::string lcm_url = a.get("lcm", cfg.lcm_url);
+#ifdef RGBDVO_HAVE_LCM
+  std::shared_ptr<LcmPublisher> publisher;
+  if (!lcm_url.empty()) {
+    LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel};
+    publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
+  }
+#else
+  if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
+#endif
+
+  std::unique_ptr<FrameSource> source = openSource(spec, so);
+  const CameraIntrinsics camera = (!camera_from_cli && cfg.has_camera) ? cfg.camera : source->camera();
+  if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
+
+  // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
+  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source);
+
+  Runtime rt(std::move(source), camera, params, ro);
+  auto collector = std::make_shared<TrajectoryCollector>();
+  rt.addSink(std::make_shared<TrajectorySink>(traj_path));
+  if (a.has("stats")) rt.addSink(std::make_shared<StatsCsvSink>(a.get("stats")));
+#ifdef RGBDVO_HAVE_LCM
+  if (publisher) rt.addSink(std::make_shared<LcmSink>(publisher));
+#endif
+  rt.addSink(collector);
+  rt.addSink(std::make_shared<LogSink>(std::cerr));
+  if (!a.flag("quiet") && cli::stderrIsTty()) rt.addSink(std::make_shared<ProgressSink>(std::cerr));
+
+  rt_ptr.store(&rt);
+  if (stop_flag.load()) rt.requestStop();
+  const RunSummary s = rt.run();
+  rt_ptr.store(nullptr);
+  if (stopper.signalReceived())
+    std::cerr << "rgbdvo run: " << sigName(stopper.signalReceived()) << ": stopped after " << s.counters.processed
+              << " frames; outputs flushed\n";
+
+  std::cout << "source:     " << rt.source().describe() << "\n";
+  printRunSummary(std::cout, s);
+#ifdef RGBDVO_HAVE_LCM
+  if (publisher) {
+    const PublisherStats ps = publisher->stats();
+    std::cout << "lcm:        " << ps.published << " messages published to " << lcm_url << " (" << ps.dropped_full
+              << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
+  }
+#endif
+  std::cout << "trajectory: " << traj_path << " (" << collector->trajectory().size() << " poses)\n";
+  printAccuracy(std::cout, collector->trajectory(), gt);
+  if (s.failed) throw std::runtime_error(s.failure);
+  return 0;
+}
+
+static const bool kReg = cli::registerCommand("run", "run the odometry on a source; trajectory, stats, LCM", runCommand);
