@@ -106,7 +106,6 @@ static int listenCommand(const std::vector<std::string>& argv) {
   if (duration < 0) throw cli::UsageError("--duration = " + a.get("duration") + ": expected >= 0");
   const bool quiet = a.flag("quiet");
 
-  // Before LCM starts its threads, so they inherit the blocked mask (see SignalStopper).
   std::atomic<bool> stop{false};
   SignalStopper stopper([&stop](int) { stop.store(true); });
   auto bus = LcmBus::open(url);

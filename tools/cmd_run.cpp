@@ -94,8 +94,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   ro.realtime = a.flag("realtime") || cfg.realtime;
   ro.max_frames = static_cast<uint64_t>(frames);
 
-  // Signals first: every thread started from here on (LCM, OpenCV, ours) inherits the blocked
-  // mask, so SIGINT/SIGTERM reach only the watcher and never kill a thread mid-write.
+  // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
   std::atomic<bool> stop_flag{false};
   std::atomic<Runtime*> rt_ptr{nullptr};
   SignalStopper stopper([&](int) {

@@ -6,7 +6,8 @@
 #include <csignal>
 #include <deque>
 #include <optional>
-#include <pthread.h>
+#include <cerrno>
+#include <unistd.h>
 #include <random>
 #include <stdexcept>
 #include <thread>
@@ -377,33 +378,60 @@ RunSummary Runtime::run() {
 
 // ------------------------------------------------------------------------------ SignalStopper
 
+// A handler that only writes the signal number to a pipe (async-signal-safe), read by a normal
+// thread. A handler, unlike a blocked mask, covers threads that libraries started before us.
+namespace {
+std::atomic<int> g_signal_pipe_wr{-1};
+extern "C" void onStopSignal(int signo) {
+  const int fd = g_signal_pipe_wr.load();
+  if (fd >= 0) {
+    const unsigned char b = static_cast<unsigned char>(signo);
+    [[maybe_unused]] const ssize_t n = ::write(fd, &b, 1);
+  }
+}
+}  // namespace
+
 struct SignalStopper::Impl {
-  sigset_t set{}, old{};
+  int fds[2] = {-1, -1};
+  struct sigaction old_int {}, old_term {};
   std::thread thread;
-  std::atomic<bool> done{false};
 };
 
 SignalStopper::SignalStopper(std::function<void(int)> on_signal) : impl_(std::make_unique<Impl>()) {
-  sigemptyset(&impl_->set);
-  sigaddset(&impl_->set, SIGINT);
-  sigaddset(&impl_->set, SIGTERM);
-  pthread_sigmask(SIG_BLOCK, &impl_->set, &impl_->old);
+  if (::pipe(impl_->fds) != 0) throw std::runtime_error("SignalStopper: pipe() failed");
+  int expected = -1;
+  if (!g_signal_pipe_wr.compare_exchange_strong(expected, impl_->fds[1])) {
+    ::close(impl_->fds[0]);
+    ::close(impl_->fds[1]);
+    throw std::logic_error("SignalStopper: only one may exist at a time");
+  }
+  struct sigaction sa {};
+  sa.sa_handler = onStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  sigaction(SIGINT, &sa, &impl_->old_int);
+  sigaction(SIGTERM, &sa, &impl_->old_term);
   impl_->thread = std::thread([this, cb = std::move(on_signal)] {
     for (;;) {
-      int signo = 0;
-      if (sigwait(&impl_->set, &signo) != 0) continue;
-      if (impl_->done.load()) return;
-      received_.store(signo);
-      if (cb) cb(signo);
+      unsigned char b = 0;
+      const ssize_t n = ::read(impl_->fds[0], &b, 1);
+      if (n < 0 && errno == EINTR) continue;
+      if (n <= 0 || b == 0) return;  // 0: the destructor's wake-up byte
+      received_.store(b);
+      if (cb) cb(b);
     }
   });
 }
 
 SignalStopper::~SignalStopper() {
-  impl_->done.store(true);
-  pthread_kill(impl_->thread.native_handle(), SIGTERM);
+  sigaction(SIGINT, &impl_->old_int, nullptr);
+  sigaction(SIGTERM, &impl_->old_term, nullptr);
+  const unsigned char zero = 0;
+  [[maybe_unused]] const ssize_t n = ::write(impl_->fds[1], &zero, 1);
   impl_->thread.join();
-  pthread_sigmask(SIG_SETMASK, &impl_->old, nullptr);
+  g_signal_pipe_wr.store(-1);
+  ::close(impl_->fds[0]);
+  ::close(impl_->fds[1]);
 }
 
 }  // namespace rgbdvo

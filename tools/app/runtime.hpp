@@ -172,9 +172,9 @@ class Runtime {
   bool ran_ = false;
 };
 
-/// Blocks SIGINT and SIGTERM in the calling thread (and so in every thread started after it)
-/// and watches them on a dedicated thread, calling `on_signal` (in normal context) on the first
-/// one. The destructor stops the watcher and restores the previous signal mask.
+/// Catches SIGINT and SIGTERM process-wide (the handler only writes to a pipe) and calls
+/// `on_signal(signo)` on a dedicated watcher thread, in normal context, for each one. The
+/// destructor restores the previous handlers and joins the watcher. One instance at a time.
 class SignalStopper {
  public:
   explicit SignalStopper(std::function<void(int signo)> on_signal);
