@@ -31,6 +31,16 @@ install_missing() {
   fi
 }
 
+# The Python example listener (tools/listen.py) and its test use PyPI's LCM bindings in a venv
+# under the build folder. The wheel carries its own liblcm.so.1: Python only, never linked by C++.
+python_env() {
+  local py="$build_dir/pyenv/bin/python"
+  if [ ! -x "$py" ] || ! "$py" -c 'import lcm' 2>/dev/null; then
+    python3 -m venv "$build_dir/pyenv"
+    "$build_dir/pyenv/bin/pip" install -q --disable-pip-version-check 'lcm==1.5.*'
+  fi
+}
+
 build() {
   cmake -S . -B "$build_dir" -DCMAKE_BUILD_TYPE=Release >/dev/null
   cmake --build "$build_dir" -j "$jobs"
@@ -42,7 +52,7 @@ case "$mode" in
     install_missing; build
     exec "$build_dir/bin/rgbdvo" demo ;;
   test)
-    install_missing; build
+    install_missing; build; python_env
     ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" ;;
   *) echo "usage: bash tools/dev.sh demo|test|build" >&2; exit 2 ;;
 esac
