@@ -140,7 +140,8 @@ TEST_CASE("The synthetic device delivers frames of the right size, depth scale a
       if (i > 0) {
         const int64_t dt = f.utime - r.frames[i - 1].utime;
         CHECK(dt > 0);
-        CHECK(dt % 33333 <= 1);  // whole frame periods (33333 or 33334 us): nothing paired wrongly
+        const double periods = dt * 30.0 / 1e6;  // whole frame periods: nothing paired wrongly
+        CHECK(std::abs(periods - std::round(periods)) < 1e-4);
       }
     }
     // The device served what the scene renders at those timestamps (so pairing and units hold).

@@ -22,14 +22,6 @@ double hash01(int64_t i, int64_t j, uint64_t seed) {
   return static_cast<double>(h >> 11) * (1.0 / 9007199254740992.0);
 }
 double smooth(double f) { return f * f * (3.0 - 2.0 * f); }
-double valueNoise(double x, double y, uint64_t seed) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const auto i = static_cast<int64_t>(fx), j = static_cast<int64_t>(fy);
-  const double sx = smooth(x - fx), sy = smooth(y - fy);
-  const double a = hash01(i, j, seed), b = hash01(i + 1, j, seed);
-  const double c = hash01(i, j + 1, seed), d = hash01(i + 1, j + 1, seed);
-  return (a + (b - a) * sx) * (1 - sy) + (c + (d - c) * sx) * sy;
-}
 
 }  // namespace
 
@@ -44,23 +36,55 @@ struct FakeScene::Face {
     tw = static_cast<int>(std::ceil(ext1 / kTexelM)) + 2;
     th = static_cast<int>(std::ceil(ext2 / kTexelM)) + 2;
     tex.resize(static_cast<size_t>(tw) * th * 3);
+    // Value-noise octaves from precomputed lattices (hashing per texel would take seconds).
+    struct Octave {
+      double cell, amp;
+      int nx = 0, ny = 0;
+      std::vector<double> lattice;
+      double at(double u, double v) const {
+        const double x = u / cell, y = v / cell;
+        const int i = static_cast<int>(x), j = static_cast<int>(y);
+        const double sx = smooth(x - i), sy = smooth(y - j);
+        const double* r0 = &lattice[static_cast<size_t>(j) * nx + i];
+        const double* r1 = r0 + nx;
+        return (r0[0] + (r0[1] - r0[0]) * sx) * (1 - sy) + (r1[0] + (r1[1] - r1[0]) * sx) * sy;
+      }
+    };
+    std::array<Octave, 3> oct{{{0.20, 0.50, 0, 0, {}}, {0.06, 0.30, 0, 0, {}}, {0.02, 0.20, 0, 0, {}}}};
+    for (size_t k = 0; k < oct.size(); ++k) {
+      Octave& o = oct[k];
+      o.nx = static_cast<int>(tw * kTexelM / o.cell) + 2;
+      o.ny = static_cast<int>(th * kTexelM / o.cell) + 2;
+      o.lattice.resize(static_cast<size_t>(o.nx) * o.ny);
+      for (int j = 0; j < o.ny; ++j)
+        for (int i = 0; i < o.nx; ++i) o.lattice[static_cast<size_t>(j) * o.nx + i] = hash01(i, j, seed + k);
+    }
+    // One disk per 25 cm cell (70 % of the cells), fully inside its cell.
     constexpr double kDiskCell = 0.25;
+    struct Disk {
+      bool on;
+      double cx, cy, r, value;
+    };
+    const int dnx = static_cast<int>(tw * kTexelM / kDiskCell) + 1, dny = static_cast<int>(th * kTexelM / kDiskCell) + 1;
+    std::vector<Disk> disks(static_cast<size_t>(dnx) * dny);
+    for (int cj = 0; cj < dny; ++cj)
+      for (int ci = 0; ci < dnx; ++ci) {
+        Disk& d = disks[static_cast<size_t>(cj) * dnx + ci];
+        d.on = hash01(ci, cj, seed + 10) < 0.7;
+        d.r = 0.025 + 0.035 * hash01(ci, cj, seed + 11);
+        d.cx = (ci + 0.5) * kDiskCell + (hash01(ci, cj, seed + 12) - 0.5) * (kDiskCell - 2 * d.r - 0.01);
+        d.cy = (cj + 0.5) * kDiskCell + (hash01(ci, cj, seed + 13) - 0.5) * (kDiskCell - 2 * d.r - 0.01);
+        d.value = hash01(ci, cj, seed + 14) < 0.5 ? 0.08 : 0.95;
+      }
     for (int y = 0; y < th; ++y) {
       for (int x = 0; x < tw; ++x) {
         const double u = x * kTexelM, v = y * kTexelM;
-        double g = 0.50 * valueNoise(u / 0.20, v / 0.20, seed) + 0.30 * valueNoise(u / 0.06, v / 0.06, seed + 1) +
-                   0.20 * valueNoise(u / 0.02, v / 0.02, seed + 2);
+        double g = oct[0].amp * oct[0].at(u, v) + oct[1].amp * oct[1].at(u, v) + oct[2].amp * oct[2].at(u, v);
         g = 0.5 + 1.4 * (g - 0.5);
-        // One disk per 25 cm cell (70 % of the cells), fully inside its cell.
-        const auto ci = static_cast<int64_t>(std::floor(u / kDiskCell)), cj = static_cast<int64_t>(std::floor(v / kDiskCell));
-        if (hash01(ci, cj, seed + 10) < 0.7) {
-          const double r = 0.025 + 0.035 * hash01(ci, cj, seed + 11);
-          const double cx = (ci + 0.5) * kDiskCell + (hash01(ci, cj, seed + 12) - 0.5) * (kDiskCell - 2 * r - 0.01);
-          const double cy = (cj + 0.5) * kDiskCell + (hash01(ci, cj, seed + 13) - 0.5) * (kDiskCell - 2 * r - 0.01);
-          const double dist = std::hypot(u - cx, v - cy);
-          const double w = std::clamp((r - dist) / kTexelM + 0.5, 0.0, 1.0);  // 1-texel soft edge
-          const double disk = hash01(ci, cj, seed + 14) < 0.5 ? 0.08 : 0.95;
-          g = g * (1 - w) + disk * w;
+        const Disk& d = disks[static_cast<size_t>(v / kDiskCell) * dnx + static_cast<size_t>(u / kDiskCell)];
+        if (d.on) {
+          const double w = std::clamp((d.r - std::hypot(u - d.cx, v - d.cy)) / kTexelM + 0.5, 0.0, 1.0);  // 1-texel soft edge
+          g = g * (1 - w) + d.value * w;
         }
         g = std::clamp(g, 0.0, 1.0);
         for (int k = 0; k < 3; ++k)
@@ -143,32 +167,35 @@ void FakeScene::render(double t_s, int w, int h, float* depth_m, uint8_t* rgb) c
   const Eigen::Vector3d o = T.translation();
   const double fx = fakeFx(w), fy = fakeFy(h), cx = (w - 1) / 2.0, cy = (h - 1) / 2.0;
   constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Per-frame constants: plane offsets from the camera centre.
+  const Eigen::Vector3d room_lo = kRoom.lo - o, room_hi = kRoom.hi - o;
+  std::array<Eigen::Vector3d, kBoxes.size()> box_lo, box_hi;
+  for (size_t k = 0; k < kBoxes.size(); ++k) box_lo[k] = kBoxes[k].lo - o, box_hi[k] = kBoxes[k].hi - o;
   for (int v = 0; v < h; ++v) {
+    const Eigen::Vector3d row = R.col(1) * ((v - cy) / fy) + R.col(2);
     for (int u = 0; u < w; ++u) {
       // Ray with camera-frame direction (x, y, 1): its parameter at a hit is the depth z.
-      const Eigen::Vector3d d = R.col(0) * ((u - cx) / fx) + R.col(1) * ((v - cy) / fy) + R.col(2);
+      const Eigen::Vector3d d = row + R.col(0) * ((u - cx) / fx);
+      double inv[3];
+      for (int a = 0; a < 3; ++a) inv[a] = std::abs(d[a]) > 1e-12 ? 1.0 / d[a] : 0.0;
       double t = kInf;
       int face = -1;
       for (int a = 0; a < 3; ++a) {  // leaving the room
-        if (d[a] > 1e-12) {
-          const double ta = (kRoom.hi[a] - o[a]) / d[a];
-          if (ta < t) t = ta, face = a * 2 + 1;
-        } else if (d[a] < -1e-12) {
-          const double ta = (kRoom.lo[a] - o[a]) / d[a];
-          if (ta < t) t = ta, face = a * 2;
-        }
+        if (inv[a] == 0.0) continue;
+        const bool up = d[a] > 0;
+        const double ta = (up ? room_hi[a] : room_lo[a]) * inv[a];
+        if (ta < t) t = ta, face = a * 2 + (up ? 1 : 0);
       }
       for (size_t k = 0; k < kBoxes.size(); ++k) {  // entering a box (slab method)
-        const Box& b = kBoxes[k];
         double tmin = -kInf, tmax = kInf;
         int enter = -1;
         bool miss = false;
         for (int a = 0; a < 3 && !miss; ++a) {
-          if (std::abs(d[a]) < 1e-12) {
-            if (o[a] < b.lo[a] || o[a] > b.hi[a]) miss = true;
+          if (inv[a] == 0.0) {
+            if (box_lo[k][a] > 0 || box_hi[k][a] < 0) miss = true;
             continue;
           }
-          double t1 = (b.lo[a] - o[a]) / d[a], t2 = (b.hi[a] - o[a]) / d[a];
+          double t1 = box_lo[k][a] * inv[a], t2 = box_hi[k][a] * inv[a];
           int side = 0;
           if (t1 > t2) std::swap(t1, t2), side = 1;
           if (t1 > tmin) tmin = t1, enter = a * 2 + side;
