@@ -248,12 +248,17 @@ void renderView(const Scene& scene, const RayTable& rays, const Eigen::Isometry3
 }
 
 // ------------------------------------------------------------------------------------------
-double DepthModel::sigma(double z, double fx) const {
+double DepthModel::disparityNoisePx(double fx) const {
   const double bf = baseline_m * fx;
-  const double sd = sigma_coeff * bf;  // disparity noise, pixels
+  const double total = sigma_coeff * bf, quant2 = disparity_step_px * disparity_step_px / 12.0;
+  return std::sqrt(std::max(0.0, total * total - quant2));
+}
+
+double DepthModel::sigma(double z, double fx, double depth_scale) const {
+  const double bf = baseline_m * fx;
+  const double sd = disparityNoisePx(fx);
   const double sd_total2 = sd * sd + disparity_step_px * disparity_step_px / 12.0;
-  const double sz2 = z * z * z * z / (bf * bf) * sd_total2;
-  return std::sqrt(sz2);
+  return std::sqrt(z * z * z * z / (bf * bf) * sd_total2 + 1.0 / (12.0 * depth_scale * depth_scale));
 }
 
 cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, const DepthModel& m, uint64_t seed, uint64_t frame, int threads) {
@@ -270,7 +275,7 @@ cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, con
     return out;
   }
   const double bf = m.baseline_m * cam.fx;
-  const float sd = static_cast<float>(m.sigma_coeff * bf);
+  const float sd = static_cast<float>(m.disparityNoisePx(cam.fx));
   const double step = m.disparity_step_px;
   auto jump = [&](float z) { return static_cast<float>(m.edge_jump_m + 0.02 * z); };
 
@@ -317,11 +322,37 @@ cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, con
 
   const uint64_t key = frameKey(seed, frame, 1);
   const NormalTable& nt = normalTable();
+  // The correlated part of the noise: per-pixel normal draws blurred by a Gaussian and rescaled
+  // to unit variance (the blur divides it by the kernel's L2 norm squared).
+  const float a_corr = static_cast<float>(std::sqrt(std::min(1.0, std::max(0.0, m.corr_fraction))));
+  const float a_white = std::sqrt(1.0f - a_corr * a_corr);
+  // Scratch of the calling thread (named through a reference: inside the worker lambdas a
+  // thread_local name would denote the worker's own instance).
+  thread_local cv::Mat field_scratch;
+  cv::Mat& field = field_scratch;
+  field.create(H, W, CV_32FC1);
+  if (a_corr > 0 && m.corr_sigma_px > 0) {
+    const uint64_t key_field = frameKey(seed, frame, 3);
+    parallelRows(H, threads, [&](int v0, int v1) {
+      for (int v = v0; v < v1; ++v) {
+        float* f = field.ptr<float>(v);
+        for (int u = 0; u < W; ++u) f[u] = gauss12(nt, mix64(key_field + static_cast<uint64_t>(v) * W + u));
+      }
+    });
+    const int ksize = 2 * static_cast<int>(std::ceil(3 * m.corr_sigma_px)) + 1;
+    const cv::Mat k = cv::getGaussianKernel(ksize, m.corr_sigma_px, CV_64F);
+    const double norm = k.dot(k);  // 2-D kernel's sum of squares is this squared
+    cv::GaussianBlur(field, field, cv::Size(ksize, ksize), m.corr_sigma_px, m.corr_sigma_px, cv::BORDER_REFLECT);
+    field *= 1.0 / norm;
+  } else {
+    field.setTo(0);
+  }
   parallelRows(H, threads, [&](int v0, int v1) {
     for (int v = v0; v < v1; ++v) {
       const float* z = view.depth_m.ptr<float>(v);
       const float* ci = view.cos_inc.ptr<float>(v);
       const uint8_t* mk = mark.ptr<uint8_t>(v);
+      const float* fc = field.ptr<float>(v);
       uint16_t* o = out.ptr<uint16_t>(v);
       for (int u = 0; u < W; ++u) {
         const double zt = z[u];
@@ -336,9 +367,9 @@ cv::Mat simulateDepth(const RenderedView& view, const CameraIntrinsics& cam, con
         if (mk[u] == 2 && p2 < m.edge_drop_prob) continue;
         if (mk[u] == 1 && p2 < 0.5 * m.edge_drop_prob) continue;
         if (static_cast<float>((h1 >> 28) & 0xFFF) * (1.0f / 4096.0f) < m.speckle_drop_prob) continue;
-        const double d = bf / zt + sd * gauss12(nt, h1 >> 40);
-        if (!(d > 0.5 * step)) continue;
-        const double dq = static_cast<double>(static_cast<int64_t>(d / step + 0.5)) * step;
+        const double d = bf / zt + sd * (a_corr * fc[u] + a_white * gauss12(nt, h1 >> 40));
+        if (!(d > 0.5 * step) || !(d > 0)) continue;
+        const double dq = step > 0 ? static_cast<double>(static_cast<int64_t>(d / step + 0.5)) * step : d;
         const double zn = bf / dq;
         o[u] = static_cast<uint16_t>(std::min(65535.0, zn * scale + 0.5));
       }

@@ -51,13 +51,16 @@ struct RenderedView {
 /// Renders `scene` seen from T_world_cam. `out`'s buffers are reused when their sizes match.
 void renderView(const Scene& scene, const RayTable& rays, const Eigen::Isometry3d& T_world_cam, const RenderOptions& opt, RenderedView& out);
 
-/// Kinect v1-like depth: noise in disparity (so sigma_z grows with z^2), disparity quantisation,
-/// range limits, dropouts at depth edges, projector shadows and grazing surfaces.
+/// Kinect v1-like depth: noise in disparity (so sigma_z grows with z^2), spatially correlated
+/// as the sensor's correlation window makes it, disparity quantisation, range limits, dropouts
+/// at depth edges, projector shadows and grazing surfaces.
 struct DepthModel {
   bool enabled = true;              ///< false: exact depth (rounded to raw units) inside [min_m, max_m], no noise or dropouts
-  double sigma_coeff = 1.5e-3;      ///< noise before quantisation: sigma_z = sigma_coeff * z^2, metres (z in metres)
+  double sigma_coeff = 1.5e-3;      ///< delivered depth error, noise and quantisation together: sigma_z = sigma_coeff * z^2 (metres, z in metres)
   double baseline_m = 0.075;        ///< projector-camera baseline, metres (disparity = baseline * fx / z)
-  double disparity_step_px = 0.125; ///< disparity quantisation step, pixels (Kinect: 1/8 px)
+  double disparity_step_px = 0.125; ///< disparity quantisation step, pixels (Kinect: 1/8 px; 0 = none)
+  double corr_sigma_px = 2.0;       ///< the correlated part of the disparity noise is white noise blurred by a Gaussian of this sigma, pixels
+  double corr_fraction = 0.8;       ///< share of the noise variance in the correlated part (the rest is per pixel)
   double min_m = 0.5;               ///< nearer: no return, metres
   double max_m = 4.5;               ///< farther: no return, metres
   double grazing_cos_drop = 0.17;   ///< |cos incidence| below this: no return (about 80 degrees)
@@ -67,8 +70,12 @@ struct DepthModel {
   bool projector_shadow = true;     ///< no return where the projector (at +X of the camera) is occluded
   double speckle_drop_prob = 0.002; ///< random isolated dropouts
 
-  /// Standard deviation of the delivered depth at true depth z (noise and quantisation), metres.
-  double sigma(double z_m, double fx) const;
+  /// Disparity noise before quantisation, pixels: what is left of sigma_coeff * baseline * fx
+  /// after the quantisation's own step^2 / 12 (0 if quantisation alone exceeds it).
+  double disparityNoisePx(double fx) const;
+  /// Standard deviation of the delivered depth at true depth z (noise, disparity quantisation and
+  /// rounding to raw units of 1 / depth_scale metres), metres.
+  double sigma(double z_m, double fx, double depth_scale = 5000.0) const;
 };
 
 /// Colour sensor: exposure gain, vignetting, shot + read noise, 8-bit quantisation.

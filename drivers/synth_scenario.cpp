@@ -27,7 +27,7 @@ enum class Layout { kFurnished, kBareEastWall };
 // kPanFrames], back over [kOut0, kOut0 + kPanFrames]. Calibrated (bench_synth --keypoints
 // --scenario low-texture --per-frame) so that the dense posters by the corners leave the view
 // between frames 99 and 100 and come back between 159 and 160; test_synth checks it.
-constexpr double kIn0 = 73.0, kOut0 = 146.0, kPanFrames = 40.0;
+constexpr double kIn0 = 73.3, kOut0 = 145.6, kPanFrames = 40.0;
 
 double smootherstep(double x) {
   if (x <= 0) return 0;
@@ -58,10 +58,10 @@ Sines sines(cv::RNG& rng, std::initializer_list<std::pair<double, double>> amp_p
 struct HandHeld {
   Eigen::Vector3d centre{2.5, 2.0, 1.4};
   Sines x, y, z, yaw, pitch, roll;
-  double yaw0 = 0, yaw_rate = 0, pitch0 = -12 * kDeg;
+  double yaw0 = 0, pitch0 = -12 * kDeg;
 
   Eigen::Vector3d position(double t) const { return centre + Eigen::Vector3d(x(t), y(t), z(t)); }
-  double yawAt(double t) const { return yaw0 + yaw_rate * t + yaw(t); }
+  double yawAt(double t) const { return yaw0 + yaw(t); }
   Eigen::Isometry3d pose(double t) const {
     Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
     T.linear() = lookRotation(yawAt(t), pitch0 + pitch(t), roll(t));
@@ -70,16 +70,20 @@ struct HandHeld {
   }
 };
 
-HandHeld handHeld(cv::RNG& rng, double speed_scale, double yaw_rate_deg) {
+// Hand-held in front of the desk in the south-east corner, like TUM fr1/xyz: about 0.8-1.8 m
+// from the desk, the things on it and the wall behind, mostly translating (about 0.2 m/s) with
+// moderate rotation (about 10-15 deg/s).
+HandHeld deskHandHeld(cv::RNG& rng) {
   HandHeld h;
-  h.x = sines(rng, {{0.50 * speed_scale, 9.1}, {0.07 * speed_scale, 2.7}});
-  h.y = sines(rng, {{0.38 * speed_scale, 7.3}, {0.06 * speed_scale, 2.1}});
-  h.z = sines(rng, {{0.12 * speed_scale, 5.3}, {0.025 * speed_scale, 1.7}});
-  h.yaw0 = rng.uniform(-kPi, kPi);
-  h.yaw_rate = yaw_rate_deg * kDeg * (rng.uniform(0, 2) ? 1 : -1);
-  h.yaw = sines(rng, {{22 * kDeg, 6.1}, {4 * kDeg, 1.9}});
-  h.pitch = sines(rng, {{7 * kDeg, 4.7}, {1.5 * kDeg, 1.3}});
-  h.roll = sines(rng, {{4 * kDeg, 5.9}, {1.0 * kDeg, 1.1}});
+  h.centre = Eigen::Vector3d(4.0, 1.55, 1.25);
+  h.x = sines(rng, {{0.30, 7.7}, {0.03, 2.3}});
+  h.y = sines(rng, {{0.12, 6.1}, {0.02, 1.9}});
+  h.z = sines(rng, {{0.10, 5.3}, {0.015, 1.7}});
+  h.yaw0 = -90 * kDeg + rng.uniform(-8.0, 8.0) * kDeg;
+  h.pitch0 = -25 * kDeg;
+  h.yaw = sines(rng, {{18 * kDeg, 8.3}, {2.5 * kDeg, 1.9}});
+  h.pitch = sines(rng, {{6 * kDeg, 4.7}, {1.0 * kDeg, 1.3}});
+  h.roll = sines(rng, {{4 * kDeg, 5.9}, {0.7 * kDeg, 1.1}});
   return h;
 }
 
@@ -107,12 +111,12 @@ Eigen::Matrix3d lookRotation(double yaw, double pitch, double roll) {
 
 const std::vector<ScenarioInfo>& scenarioList() {
   static const std::vector<ScenarioInfo> k{
-      {"textured", "easy: furnished, richly textured room, hand-held motion at about 0.25 m/s and 20 deg/s", 300, {}, "", 0},
-      {"fast-rotation", "hand-held in the furnished room with a burst of fast shaking rotation (peak about 180 deg/s), motion blur on", 300, {100, 160},
+      {"textured", "easy, like TUM fr1/xyz: hand-held 0.8-1.8 m from a cluttered, richly textured desk corner, about 0.2 m/s and 12 deg/s", 300, {}, "", 0},
+      {"fast-rotation", "the textured scenario's desk corner with a burst of fast shaking rotation (peak about 180 deg/s), motion blur on", 300, {100, 160},
        "yaw/pitch shaking burst, peak about 180 deg/s (6 deg/frame), 10 ms motion blur", 10},
       {"low-texture", "the camera turns from textured walls to a bare wall (and back), blank view in the segment", 300, {100, 160},
        "camera faces the bare east wall: no textured surface in view", 0},
-      {"lighting", "hand-held in the furnished room with exposure changes: dimming, auto-exposure jumps, over-exposure", 300, {100, 200},
+      {"lighting", "the textured scenario's desk corner with exposure changes: dimming, auto-exposure jumps, over-exposure", 300, {100, 200},
        "exposure gain 1 -> 0.4 (dim, flicker) -> jump 0.8 -> 1.8 (saturated) -> jump 1.2 -> 1", 0},
       {"robot", "planar robot motion: camera 0.6 m above the floor, level, driving an ellipse at about 0.3 m/s", 300, {}, "", 0},
   };
@@ -142,10 +146,10 @@ Scenario::Scenario(const std::string& name, uint64_t seed) : info_(&scenarioInfo
   cv::RNG rng(mix64(mix64(seed) ^ std::hash<std::string>{}(name)));
   Impl& im = *impl_;
   if (name == "textured") {
-    const HandHeld h = handHeld(rng, 0.8, 10);
+    const HandHeld h = deskHandHeld(rng);
     im.pose = [h](double t) { return h.pose(t); };
   } else if (name == "lighting") {
-    const HandHeld h = handHeld(rng, 0.8, 10);
+    const HandHeld h = deskHandHeld(rng);
     im.pose = [h](double t) { return h.pose(t); };
     const double flicker_phase = rng.uniform(0.0, 2 * kPi);
     im.gain = [flicker_phase](double t) {
@@ -161,7 +165,7 @@ Scenario::Scenario(const std::string& name, uint64_t seed) : info_(&scenarioInfo
       return ramp(180, 200, 1.2, drift);                                                       // jump down, then settle
     };
   } else if (name == "fast-rotation") {
-    const HandHeld h = handHeld(rng, 0.8, 8);
+    const HandHeld h = deskHandHeld(rng);
     const double t0 = frameTime(100), t1 = frameTime(160);
     const double ph = rng.uniform(0.0, 2 * kPi);
     im.pose = [h, t0, t1, ph](double t) {
@@ -193,27 +197,31 @@ Scenario::Scenario(const std::string& name, uint64_t seed) : info_(&scenarioInfo
     };
   } else if (name == "low-texture") {
     im.layout = Layout::kBareEastWall;
-    // Textured part: hand-held near (2.6, 2.0, 1.35) looking around the south (y = 0) wall; the
-    // bare part: 1.8 m in front of the east (x = 5) wall, looking at it. Quick pans between them
-    // are timed so that the last textured pixel leaves the view between frames 99 and 100 and the
-    // first one comes back between frames 159 and 160.
+    // Before the segment: hand-held near (3.0, 2.0, 1.35) looking at the south (y = 0) wall. In
+    // the segment: 1.8 m in front of the bare east (x = 5) wall, looking at it. After it: hand-held
+    // looking at the north (y = 4) wall, which the camera has not seen before. Quick pans (peak
+    // about 150 deg/s) join them, timed (kIn0, kOut0) so that the dense posters by the corners
+    // leave the view between frames 99 and 100 and enter it between frames 159 and 160.
     // The motion is the same for every seed (fixed phases), so that the segment boundaries hold
     // for any seed; the seed adds only a small tremor (0.2 deg, 3 mm) besides textures and noise.
     cv::RNG fixed(0x10E7E);
-    const Sines jx = sines(fixed, {{0.25, 8.3}, {0.03, 2.3}}), jy = sines(fixed, {{0.2, 6.7}, {0.03, 1.9}}), jz = sines(fixed, {{0.06, 5.1}});
+    const Sines jx = sines(fixed, {{0.12, 8.3}, {0.02, 2.3}}), jy = sines(fixed, {{0.12, 6.7}, {0.02, 1.9}}), jz = sines(fixed, {{0.06, 5.1}});
     const Sines jyaw = sines(fixed, {{14 * kDeg, 5.3}, {3 * kDeg, 1.7}}), jpitch = sines(fixed, {{5 * kDeg, 4.1}}), jroll = sines(fixed, {{3 * kDeg, 5.7}});
     const Sines byaw = sines(fixed, {{3 * kDeg, 4.3}}), bpitch = sines(fixed, {{2 * kDeg, 3.9}}), bx = sines(fixed, {{0.06, 4.9}}), by = sines(fixed, {{0.1, 5.9}});
     const Sines tyaw = sines(rng, {{0.2 * kDeg, 1.3}}), tpitch = sines(rng, {{0.2 * kDeg, 1.1}}), tpos = sines(rng, {{0.003, 1.7}});
     const double in0 = kIn0 / kFrameRateHz, in1 = (kIn0 + kPanFrames) / kFrameRateHz, out0 = kOut0 / kFrameRateHz, out1 = (kOut0 + kPanFrames) / kFrameRateHz;
     im.pose = [=](double t) {
-      const double s = smootherstep((t - in0) / (in1 - in0)) - smootherstep((t - out0) / (out1 - out0));  // 0 textured, 1 bare
-      const Eigen::Vector3d p_tex(2.6 + jx(t), 2.0 + jy(t), 1.35 + jz(t) + tpos(t));
+      // Weights of the three parts: south (before), bare (segment), north (after); they sum to 1.
+      const double s_in = smootherstep((t - in0) / (in1 - in0)), s_out = smootherstep((t - out0) / (out1 - out0));
+      const double w_south = 1 - s_in, w_bare = s_in - s_out, w_north = s_out;
+      const Eigen::Vector3d p_hand(3.0 + jx(t), 2.0 + jy(t), 1.35 + jz(t) + tpos(t));
       const Eigen::Vector3d p_bare(3.2 + bx(t), 2.0 + by(t), 1.35 + tpos(t));
-      const double yaw_tex = -105 * kDeg + jyaw(t) + tyaw(t), yaw_bare = 2 * kDeg + byaw(t) + tyaw(t);
-      const double pitch_tex = -10 * kDeg + jpitch(t) + tpitch(t), pitch_bare = bpitch(t) + tpitch(t);
+      const double yaw_south = -105 * kDeg + jyaw(t) + tyaw(t), yaw_bare = 2 * kDeg + byaw(t) + tyaw(t), yaw_north = 105 * kDeg - jyaw(t) + tyaw(t);
+      const double pitch_hand = -10 * kDeg + jpitch(t) + tpitch(t), pitch_bare = bpitch(t) + tpitch(t);
       Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
-      T.translation() = (1 - s) * p_tex + s * p_bare;
-      T.linear() = lookRotation((1 - s) * yaw_tex + s * yaw_bare, (1 - s) * pitch_tex + s * pitch_bare, (1 - s) * jroll(t));
+      T.translation() = (w_south + w_north) * p_hand + w_bare * p_bare;
+      T.linear() = lookRotation(w_south * yaw_south + w_bare * yaw_bare + w_north * yaw_north, (w_south + w_north) * pitch_hand + w_bare * pitch_bare,
+                                (w_south + w_north) * jroll(t));
       return T;
     };
   }
@@ -237,18 +245,20 @@ Trajectory Scenario::groundTruth(int frames) const {
 // ------------------------------------------------------------------------------------------
 namespace {
 
-constexpr double kTexel = 0.003;
+constexpr double kTexel = 0.003;      // most surfaces, metres per texel
+constexpr double kFineTexel = 0.002;  // the desk corner the textured scenarios look at
 
 cv::Scalar pastel(cv::RNG& rng) {
   const double v = rng.uniform(150.0, 215.0);
   return cv::Scalar(v + rng.uniform(-25.0, 25.0), v + rng.uniform(-20.0, 20.0), v + rng.uniform(-25.0, 25.0));
 }
 
-cv::Mat wallTexture(cv::RNG& rng, double w, double h, double coverage, const std::vector<cv::Rect2d>& keep_out = {}) {
-  cv::Mat t = tex::canvas(w, h, kTexel, pastel(rng));
-  tex::valueNoise(t, rng, kTexel, 1.0, 0.05, 10, 0.3);
-  tex::speckle(t, rng, kTexel, 120, 0.002, 0.012, 35);
-  tex::posters(t, rng, kTexel, coverage, keep_out);
+cv::Mat wallTexture(cv::RNG& rng, double w, double h, double coverage, const std::vector<cv::Rect2d>& keep_out = {}, double texel = kTexel) {
+  cv::Mat t = tex::canvas(w, h, texel, pastel(rng));
+  tex::valueNoise(t, rng, texel, 1.0, 0.05, 10, 0.3);
+  tex::speckle(t, rng, texel, 300, 0.003, 0.012, 90);
+  tex::clutter(t, rng, texel, 120, 0.008, 0.04);
+  tex::posters(t, rng, texel, coverage, keep_out, 0.12, 0.7);
   return t;
 }
 
@@ -277,17 +287,18 @@ cv::Mat ceilingTexture(cv::RNG& rng, double w, double h, double texel) {
   return t;
 }
 
-cv::Mat boxTexture(cv::RNG& rng, double w, double h) {
+cv::Mat boxTexture(cv::RNG& rng, double w, double h, double texel = kFineTexel) {
   const int kind = rng.uniform(0, 3);
   cv::Scalar base = kind == 0 ? cv::Scalar(60, 100, 140) : kind == 1 ? cv::Scalar(rng.uniform(40, 200), rng.uniform(40, 200), rng.uniform(40, 200)) : cv::Scalar(90, 140, 175);
-  cv::Mat t = tex::canvas(w, h, kTexel, base);
-  tex::valueNoise(t, rng, kTexel, 0.5, 0.02, 12, 0.25);
-  if (kind == 0) tex::grain(t, rng, kTexel, 30);
-  tex::speckle(t, rng, kTexel, 200, 0.002, 0.01, 45);
-  if (w > 0.25 && h > 0.25) tex::posters(t, rng, kTexel, 0.35);
+  cv::Mat t = tex::canvas(w, h, texel, base);
+  tex::valueNoise(t, rng, texel, 0.5, 0.02, 12, 0.25);
+  if (kind == 0) tex::grain(t, rng, texel, 30);
+  tex::speckle(t, rng, texel, 500, 0.003, 0.01, 90);
+  tex::clutter(t, rng, texel, 300, 0.006, 0.03);
+  if (w > 0.25 && h > 0.25) tex::posters(t, rng, texel, 0.4, {}, 0.1, 0.5);
+  else if (w > 0.06 && h > 0.06) tex::poster(t, rng, texel, 0.01, 0.01, w - 0.02, h - 0.02);  // a label over the small face
   return t;
 }
-
 
 }  // namespace
 
@@ -310,6 +321,9 @@ Scene Scenario::buildScene() const {
     box(3.4, 0.0, 0.0, 4.9, 0.75, 0.75);     // desk block in the south-east corner
     box(3.9, 0.15, 0.75, 4.4, 0.3, 1.15);    // monitor on the desk
     box(4.25, 1.6, 0.0, 4.75, 2.2, 0.5);     // crate by the east wall
+    box(3.6, 0.4, 0.75, 4.15, 0.58, 0.78);   // keyboard on the desk
+    box(4.45, 0.3, 0.75, 4.75, 0.6, 0.86);   // stack of books
+    box(3.45, 0.08, 0.75, 3.75, 0.35, 0.97); // box on the desk
   }
   for (const Aabb& b : boxes) scene.addBox(b);
 
@@ -318,7 +332,7 @@ Scene Scenario::buildScene() const {
   scene.setTexture(kWallX0, wallTexture(rng, size.y(), size.z(), 0.45));
   if (layout == Layout::kFurnished) {
     scene.setTexture(kWallX1, wallTexture(rng, size.y(), size.z(), 0.45));
-    scene.setTexture(kWallY0, wallTexture(rng, size.x(), size.z(), 0.45));
+    scene.setTexture(kWallY0, wallTexture(rng, size.x(), size.z(), 0.45, {}, kFineTexel));
     scene.setTexture(kWallY1, wallTexture(rng, size.x(), size.z(), 0.45));
     scene.setTexture(kFloor, floorTexture(rng, size.x(), size.y()));
     scene.setTexture(kCeiling, ceilingTexture(rng, size.x(), size.y(), 0.006));
@@ -328,12 +342,27 @@ Scene Scenario::buildScene() const {
     const cv::Scalar bare = pastel(rng);
     cv::Mat east = tex::canvas(size.y(), size.z(), kTexel, bare);
     tex::blank(east, rng, kTexel, cv::Rect2d(0, 0, size.y(), size.z()), bare);
+    // Fittings near the middle of the bare wall, (s, r) = (y, z): a light switch and a
+    // thermostat. They give a handful of features, so the odometry keeps tracking through the
+    // segment with few survivors instead of losing its reference.
+    auto plate = [&](double y, double z, double w, double h, const cv::Scalar& c) { cv::rectangle(east, cv::Rect(static_cast<int>(y / kTexel), static_cast<int>(z / kTexel), static_cast<int>(w / kTexel), static_cast<int>(h / kTexel)), c, cv::FILLED); };
+    plate(1.80, 1.20, 0.086, 0.086, cv::Scalar(60, 60, 60));     // switch: dark rim,
+    plate(1.805, 1.205, 0.076, 0.076, cv::Scalar(235, 235, 235)); // white plate,
+    plate(1.825, 1.225, 0.036, 0.036, cv::Scalar(150, 150, 150)); // rocker
+    plate(2.25, 1.35, 0.12, 0.09, cv::Scalar(40, 40, 40));       // thermostat: dark case,
+    plate(2.27, 1.37, 0.05, 0.03, cv::Scalar(90, 200, 120));     // display,
+    plate(2.33, 1.37, 0.02, 0.02, cv::Scalar(220, 220, 220));    // buttons
+    plate(2.33, 1.40, 0.02, 0.02, cv::Scalar(220, 220, 220));
     scene.setTexture(kWallX1, east, false);
     const cv::Rect2d band(4.3, 0.0, 0.7, size.z());  // (s, r) = (x, z) on the y walls
     for (int id : {kWallY0, kWallY1}) {
       cv::Mat w = wallTexture(rng, size.x(), size.z(), 0.45, {band});
       for (double s = band.x + 0.03; s + 0.3 <= band.x + band.width; s += 0.34)
         for (double r = 0.05; r + 0.3 <= band.height; r += 0.34) tex::poster(w, rng, kTexel, s, r, 0.32, 0.32);
+      // Dense clutter over the band: many features per pixel, so that the feature count drops
+      // (and rises) within about one frame of the band leaving (entering) the view.
+      cv::Mat band_roi = w(cv::Rect(static_cast<int>(band.x / kTexel), 0, static_cast<int>(band.width / kTexel), w.rows) & cv::Rect(0, 0, w.cols, w.rows));
+      tex::clutter(band_roi, rng, kTexel, 400, 0.01, 0.04);
       scene.setTexture(id, w);
     }
     cv::Mat floor = floorTexture(rng, size.x(), size.y());

@@ -425,13 +425,13 @@ void poster(cv::Mat& img, cv::RNG& rng, double texel, double x, double y, double
   }
 }
 
-void posters(cv::Mat& img, cv::RNG& rng, double texel, double coverage, const std::vector<cv::Rect2d>& keep_out) {
+void posters(cv::Mat& img, cv::RNG& rng, double texel, double coverage, const std::vector<cv::Rect2d>& keep_out, double min_m, double max_m) {
   const double W = img.cols * texel, H = img.rows * texel;
   std::vector<cv::Rect2d> placed = keep_out;
   const size_t n_keep = placed.size();
   double covered = 0;
   for (int attempt = 0; attempt < 400 && covered < coverage * W * H; ++attempt) {
-    const double w = std::min(rng.uniform(0.2, 0.9), W - 0.1), h = std::min(rng.uniform(0.2, 0.9), H - 0.1);
+    const double w = std::min(rng.uniform(min_m, max_m), W - 0.1), h = std::min(rng.uniform(min_m, max_m), H - 0.1);
     if (w < 0.1 || h < 0.1) break;
     const cv::Rect2d r(rng.uniform(0.05, W - w - 0.05 + 1e-9), rng.uniform(0.05, H - h - 0.05 + 1e-9), w, h);
     const cv::Rect2d grown(r.x - 0.04, r.y - 0.04, r.width + 0.08, r.height + 0.08);
@@ -443,6 +443,26 @@ void posters(cv::Mat& img, cv::RNG& rng, double texel, double coverage, const st
     covered += r.area();
   }
   (void)n_keep;
+}
+
+void clutter(cv::Mat& img, cv::RNG& rng, double texel, double per_m2, double size_min, double size_max) {
+  const double W = img.cols * texel, H = img.rows * texel;
+  const int n = static_cast<int>(per_m2 * W * H);
+  for (int i = 0; i < n; ++i) {
+    const cv::Point2d c(rng.uniform(0.0, W), rng.uniform(0.0, H));
+    const double a = std::exp(rng.uniform(std::log(size_min), std::log(size_max)));
+    const cv::Scalar col = randomColour(rng, 0.3, 1.0, 0.05, 0.95);
+    switch (rng.uniform(0, 3)) {
+      case 0: fillRect(img, cv::Rect2d(c.x - a / 2, c.y - a * 0.35, a, a * rng.uniform(0.4, 1.0)), texel, col); break;
+      case 1: drawDisc(img, c, a / 2, texel, col); break;
+      default: {
+        std::vector<cv::Point> pts;
+        const double a0 = rng.uniform(0.0, 2 * CV_PI);
+        for (int j = 0; j < 3; ++j) pts.push_back(sub(c + cv::Point2d(std::cos(a0 + 2.1 * j), std::sin(a0 + 2.1 * j)) * a * 0.6, texel));
+        cv::fillConvexPoly(img, pts, col, cv::LINE_AA, kShift);
+      }
+    }
+  }
 }
 
 void tiles(cv::Mat& img, cv::RNG& rng, double texel, double tile_m, double contrast) {

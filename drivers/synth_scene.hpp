@@ -138,7 +138,10 @@ void speckle(cv::Mat& img, cv::RNG& rng, double texel_m, double per_m2, double r
 void poster(cv::Mat& img, cv::RNG& rng, double texel_m, double x_m, double y_m, double w_m, double h_m);
 /// Posters scattered over the canvas covering about `coverage` of its area, avoiding `keep_out`
 /// rectangles (metres).
-void posters(cv::Mat& img, cv::RNG& rng, double texel_m, double coverage, const std::vector<cv::Rect2d>& keep_out = {});
+void posters(cv::Mat& img, cv::RNG& rng, double texel_m, double coverage, const std::vector<cv::Rect2d>& keep_out = {}, double min_m = 0.2, double max_m = 0.9);
+/// Clutter: small filled rectangles, discs and triangles (sizes size_min_m..size_max_m) in random
+/// saturated colours at `per_m2` density, like stickers, notes and small objects.
+void clutter(cv::Mat& img, cv::RNG& rng, double texel_m, double per_m2, double size_min_m, double size_max_m);
 /// Floor tiles of `tile_m` with grout lines and per-tile shade variation.
 void tiles(cv::Mat& img, cv::RNG& rng, double texel_m, double tile_m, double contrast);
 /// Wood-like grain stripes along the s axis.

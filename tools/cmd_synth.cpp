@@ -12,7 +12,7 @@ namespace {
 
 const char* kUsage =
     "usage: rgbdvo synth --scenario NAME --out DIR [--frames N] [--seed S] [--threads T]\n"
-    "                    [--no-noise] [--no-exposure] [--blur-ms MS] [--camera PRESET] [--progress|--quiet]\n"
+    "                    [--no-noise|--no-depth-noise|--no-colour-noise] [--no-exposure] [--blur-ms MS] [--camera PRESET] [--progress|--quiet]\n"
     "       rgbdvo synth --list\n"
     "Renders a synthetic RGB-D scenario with ground truth by construction into a TUM folder\n"
     "(rgb/, depth/, rgb.txt, depth.txt, associations.txt, groundtruth.txt, camera.yaml, synth.yaml).\n"
@@ -21,6 +21,7 @@ const char* kUsage =
     "  --seed S         textures, motion phases and sensor noise follow from it (default 0)\n"
     "  --threads T      render threads (default: 2, or 1 on a single-core machine)\n"
     "  --no-noise       no colour noise, exact depth (range limits kept)\n"
+    "  --no-depth-noise / --no-colour-noise   switch off one of the two\n"
     "  --no-exposure    ignore the scenario's exposure schedule\n"
     "  --blur-ms MS     rotational motion blur exposure time (default: the scenario's; 0 = off)\n"
     "  --camera PRESET  render with a camera preset (ros_default, tum_fr1, ...; default ros_default)\n"
@@ -38,7 +39,7 @@ int run(const std::vector<std::string>& argv) {
     std::cout << kUsage;
     return 0;
   }
-  const cli::Args a(argv, {"list", "no-noise", "no-exposure", "progress", "quiet"}, {"scenario", "out", "frames", "seed", "threads", "blur-ms", "camera"});
+  const cli::Args a(argv, {"list", "no-noise", "no-depth-noise", "no-colour-noise", "no-exposure", "progress", "quiet"}, {"scenario", "out", "frames", "seed", "threads", "blur-ms", "camera"});
   if (a.flag("list")) {
     list();
     return 0;
@@ -61,6 +62,8 @@ int run(const std::vector<std::string>& argv) {
   o.seed = static_cast<uint64_t>(seed);
   o.threads = static_cast<int>(threads);
   o.noise = !a.flag("no-noise");
+  o.depth.enabled = !a.flag("no-depth-noise");
+  o.colour.enabled = !a.flag("no-colour-noise");
   o.exposure = !a.flag("no-exposure");
   if (a.has("blur-ms")) {
     o.motion_blur_ms = a.getDouble("blur-ms", 0);

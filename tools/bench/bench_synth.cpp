@@ -2,8 +2,13 @@
 // 2 threads, and AKAZE keypoint counts per frame on synthetic vs real TUM frames.
 //
 //   build/bin/bench_synth [--scenario textured] [--frames 60] [--reps 5]        speed
+//   build/bin/bench_synth --motion                                              scenario speeds
+//   build/bin/bench_synth --vo [--scenario low-texture] [--params op2] [--per-frame]  VO survivors, ATE
 //   build/bin/bench_synth --keypoints [--scenario textured] [--step 10]
 //                         [--tum ../shared/data/tum_fr1_xyz] [--per-frame]      keypoints
+#include "config/config.hpp"
+#include "core/metrics.hpp"
+#include "core/odometry.hpp"
 #include "drivers/synth_sequence.hpp"
 #include "tools/app/cli.hpp"
 
@@ -12,6 +17,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -127,6 +133,69 @@ int runKeypoints(const cli::Args& a) {
   return 0;
 }
 
+// Translational and angular speed of every scenario's ground truth (frame to frame, 30 Hz).
+int runMotion(const cli::Args& a) {
+  const uint64_t seed = static_cast<uint64_t>(a.getInt("seed", 0));
+  for (const std::string& name : synth::scenarioNames()) {
+    const synth::Scenario sc(name, seed);
+    const Trajectory gt = sc.groundTruth(sc.info().default_frames);
+    std::vector<double> v, w;
+    for (size_t i = 1; i < gt.size(); ++i) {
+      const Eigen::Isometry3d d = gt[i - 1].T_world_cam.inverse() * gt[i].T_world_cam;
+      const double dt = gt[i].t_s - gt[i - 1].t_s;
+      v.push_back(d.translation().norm() / dt);
+      w.push_back(Eigen::AngleAxisd(d.rotation()).angle() * 180.0 / M_PI / dt);
+    }
+    const Stats sv = stats(v), sw = stats(w);
+    std::printf("%-14s speed m/s: mean %.2f median %.2f max %.2f   angular deg/s: mean %.1f median %.1f max %.1f\n", name.c_str(), sv.mean, sv.median, sv.max, sw.mean, sw.median, sw.max);
+  }
+  return 0;
+}
+
+// The odometry over a scenario: per-frame survivors of both RANSAC loops (the on-line tuner's
+// trigger counts them), the designated segment against the rest, and the ATE.
+int runVo(const cli::Args& a) {
+  const std::string scenario = a.get("scenario", "textured");
+  synth::SequenceOptions o;
+  o.frames = static_cast<int>(a.getInt("frames", 0));
+  o.seed = static_cast<uint64_t>(a.getInt("seed", 0));
+  const std::string pname = a.get("params", "op2");
+  const VoParams params = resolveParams(pname);
+  const int trigger = static_cast<int>(a.getInt("trigger", 50));
+  synth::Sequence seq(scenario, o);
+  const synth::FrameRange hard = seq.scenario().info().hard;
+  Odometry vo(seq.camera(), params);
+  Trajectory est;
+  int seg_max = -1, rest_min = 1 << 30, seg_below = 0, rest_above = 0, rest_n = 0;
+  std::string line;
+  for (int i = 0; i < seq.size(); ++i) {
+    const FrameResult r = vo.process(seq.frame(i));
+    est.push_back({static_cast<double>(r.utime) * 1e-6, r.T_world_cur});
+    const int n = r.survivors();
+    if (a.flag("per-frame"))
+      std::printf("frame %3d%s  detected %4d  with depth %4d  matched %4d  survivors %4d  %s\n", i, hard.contains(i) ? " (hard)" : "       ", r.n_detected, r.n_with_depth, r.n_matched, n,
+                  toString(r.status));
+    if (i == 0) continue;  // the first frame has no reference
+    if (hard.contains(i)) {
+      seg_max = std::max(seg_max, n);
+      seg_below += n < trigger;
+    } else {
+      rest_min = std::min(rest_min, n);
+      rest_above += n >= trigger;
+      ++rest_n;
+    }
+  }
+  std::printf("synth:%s seed %llu, %d frames, params %s\n", scenario.c_str(), static_cast<unsigned long long>(o.seed), seq.size(), pname.c_str());
+  if (!hard.empty())
+    std::printf("  segment [%d, %d): %d of %d frames below %d survivors (max %d); rest: %d of %d frames at or above (min %d)\n", hard.begin, hard.end, seg_below, hard.size(), trigger,
+                seg_max, rest_above, rest_n, rest_min);
+  else
+    std::printf("  survivors: min %d over frames 1..%d\n", rest_min, seq.size() - 1);
+  const AteResult ate = computeAte(seq.groundTruth(), est);
+  std::printf("  ATE rmse %.4f m  max %.4f m  (%zu poses, SE(3) alignment)\n", ate.rmse_m, ate.max_m, ate.matched);
+  return 0;
+}
+
 int runSpeed(const cli::Args& a) {
   const std::string scenario = a.get("scenario", "textured");
   const int frames = static_cast<int>(a.getInt("frames", 60));
@@ -181,7 +250,9 @@ int runSpeed(const cli::Args& a) {
 
 int main(int argc, char** argv) {
   try {
-    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"keypoints", "per-frame"}, {"scenario", "frames", "reps", "step", "first", "tum", "tum-step", "seed", "blur-ms"});
+    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"keypoints", "per-frame", "motion", "vo"}, {"scenario", "frames", "reps", "step", "first", "tum", "tum-step", "seed", "blur-ms", "params", "trigger"});
+    if (a.flag("motion")) return runMotion(a);
+    if (a.flag("vo")) return runVo(a);
     return a.flag("keypoints") ? runKeypoints(a) : runSpeed(a);
   } catch (const cli::UsageError& e) {
     std::cerr << "bench_synth: " << e.what() << "\n";
