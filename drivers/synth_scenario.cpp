@@ -115,7 +115,7 @@ const std::vector<ScenarioInfo>& scenarioList() {
       {"fast-rotation", "the textured scenario's desk corner with a burst of fast shaking rotation (peak about 180 deg/s), motion blur on", 300, {100, 160},
        "yaw/pitch shaking burst, peak about 180 deg/s (6 deg/frame), 10 ms motion blur", 10},
       {"low-texture", "the camera turns from textured walls to a bare wall (and back), blank view in the segment", 300, {100, 160},
-       "camera faces the bare east wall: no textured surface in view", 0},
+       "camera faces the bare east wall (a light switch and a thermostat on it): about 30 keypoints per frame; frames 100 and 158-159 still show a sliver of the corner posters", 0},
       {"lighting", "the textured scenario's desk corner with exposure changes: dimming, auto-exposure jumps, over-exposure", 300, {100, 200},
        "exposure gain 1 -> 0.4 (dim, flicker) -> jump 0.8 -> 1.8 (saturated) -> jump 1.2 -> 1", 0},
       {"robot", "planar robot motion: camera 0.6 m above the floor, level, driving an ellipse at about 0.3 m/s", 300, {}, "", 0},

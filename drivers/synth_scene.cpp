@@ -105,17 +105,22 @@ void Scene::setTexture(int id, const cv::Mat& bgr, bool textured) {
     for (int x = 0; x < bgr.cols; ++x)
       for (int c = 0; c < 3; ++c) out[3 * x + c] = cv::saturate_cast<uint8_t>(in[3 * x + c] * e[x]);
   }
+  // Mips by exact 2x2 box averaging (odd sizes padded by replicating the last row/column), so
+  // that texel j of level k covers level-0 texels [2^k j, 2^k (j + 1)) and every level stays
+  // registered with level 0 (pyrDown centres its output on even input pixels: a half-texel shift
+  // per level, which would make the texture swim as the level of detail changes).
   s.mips.push_back(level0);
   while (s.mips.back().cols > 1 || s.mips.back().rows > 1) {
     const cv::Mat& last = s.mips.back();
-    cv::Mat next;
-    if (last.cols < 2 || last.rows < 2) cv::resize(last, next, cv::Size((last.cols + 1) / 2, (last.rows + 1) / 2), 0, 0, cv::INTER_AREA);
-    else cv::pyrDown(last, next);
+    cv::Mat padded = last, next;
+    if (last.cols % 2 || last.rows % 2) cv::copyMakeBorder(last, padded, 0, last.rows % 2, 0, last.cols % 2, cv::BORDER_REPLICATE);
+    cv::resize(padded, next, cv::Size(padded.cols / 2, padded.rows / 2), 0, 0, cv::INTER_AREA);
     s.mips.push_back(next);
   }
-  for (const cv::Mat& m : s.mips) {
-    s.per_m_s.push_back(m.cols / s.size_s);
-    s.per_m_r.push_back(m.rows / s.size_r);
+  const double per_m_s0 = bgr.cols / s.size_s, per_m_r0 = bgr.rows / s.size_r;
+  for (size_t k = 0; k < s.mips.size(); ++k) {
+    s.per_m_s.push_back(static_cast<float>(per_m_s0 / std::ldexp(1.0, static_cast<int>(k))));
+    s.per_m_r.push_back(static_cast<float>(per_m_r0 / std::ldexp(1.0, static_cast<int>(k))));
   }
   s.texel_m = std::sqrt(1.0 / (s.per_m_s[0] * s.per_m_r[0]));
 }

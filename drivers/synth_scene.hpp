@@ -39,7 +39,7 @@ struct Surface {
   Eigen::Vector3d corner;    ///< world point at (s, r) = (0, 0)
   double size_s = 1, size_r = 1;  ///< extent along the s and r axes, metres
   double texel_m = 0.003;    ///< level-0 texel size (geometric mean of the two axes), metres
-  std::vector<cv::Mat> mips; ///< CV_8UC3 BGR baked radiance (see kRadianceScale), level 0 finest, each next one pyrDown of the last
+  std::vector<cv::Mat> mips; ///< CV_8UC3 BGR baked radiance (see kRadianceScale), level 0 finest, each next the 2x2 mean of the last
   std::vector<float> per_m_s, per_m_r;  ///< texels per metre along s and r, per level
   bool textured = true;      ///< false for deliberately blank surfaces (statistics only)
   std::vector<cv::Rect2d> blank;  ///< deliberately blank areas of a textured surface, (s, r) metres (statistics only)
