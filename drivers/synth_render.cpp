@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <stdexcept>
 #include <thread>
@@ -58,13 +59,16 @@ void parallelRows(int rows, int threads, const std::function<void(int, int)>& fn
     fn(0, rows);
     return;
   }
+  // Blocks of 8 rows handed out in order to whichever thread is free: the cost per row varies
+  // (silhouettes get supersampled), contiguous halves would leave one thread idle.
+  constexpr int kBlock = 8;
+  std::atomic<int> next{0};
+  auto work = [&] {
+    for (int b; (b = next.fetch_add(kBlock)) < rows;) fn(b, std::min(rows, b + kBlock));
+  };
   std::vector<std::thread> pool;
-  const int per = (rows + threads - 1) / threads;
-  for (int t = 1; t < threads; ++t) {
-    const int b = t * per, e = std::min(rows, b + per);
-    if (b < e) pool.emplace_back(fn, b, e);
-  }
-  fn(0, std::min(rows, per));
+  for (int t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
   for (auto& th : pool) th.join();
 }
 

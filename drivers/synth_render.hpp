@@ -37,7 +37,7 @@ class RayTable {
 
 struct RenderOptions {
   int threads = 1;        ///< worker threads (1 = the calling thread only)
-  int aa_grid = 3;        ///< pixels on a silhouette edge are re-rendered with aa_grid^2 samples (1 = off)
+  int aa_grid = 2;        ///< pixels on a silhouette edge are re-rendered with aa_grid^2 samples (1 = off)
 };
 
 /// Noise-free render of one view.
@@ -99,8 +99,8 @@ cv::Mat simulateColour(const cv::Mat& radiance, double gain, const ColourModel& 
 /// at sample k into the camera at mid-exposure.
 cv::Mat rotationalBlur(const cv::Mat& radiance, const CameraIntrinsics& cam, const std::vector<Eigen::Matrix3d>& R_mid_sub);
 
-/// Runs fn(row_begin, row_end) over [0, rows) split into `threads` contiguous blocks (the
-/// calling thread takes the first block).
+/// Runs fn(row_begin, row_end) over [0, rows) in blocks of 8 rows shared out among `threads`
+/// threads (the calling thread is one of them). fn must not depend on which thread runs it.
 void parallelRows(int rows, int threads, const std::function<void(int, int)>& fn);
 
 /// splitmix64 finaliser, the counter-based hash behind every random draw of the sensor model.

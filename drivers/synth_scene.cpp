@@ -219,17 +219,18 @@ Eigen::Vector3f Scene::sampleRadiance(int id, double u, double v, double footpri
   float lod = footprint_m > 0 ? fastLog2(static_cast<float>(footprint_m / s.texel_m)) : 0.0f;
   lod = std::min(std::max(lod, 0.0f), static_cast<float>(n - 1));
   const int l0 = static_cast<int>(lod);
-  const float f = lod - l0;
-  // Trilinear, skipping the second level when its weight is negligible.
+  // Trilinear with a narrowed transition: the nearer level alone for fractional lod below 0.35 or
+  // above 0.65, a blend in between (a third of the pixels need the second lookup instead of all).
+  const float f = std::min(1.0f, std::max(0.0f, (lod - l0 - 0.35f) / 0.3f));
   int c0[3], c1[3];
   constexpr float k = static_cast<float>(kRadianceScale / (255.0 * 65536.0));
   const float uf = static_cast<float>(u), vf = static_cast<float>(v);
-  if (f > 0.97f && l0 + 1 < n) {
+  if (f >= 1.0f && l0 + 1 < n) {
     bilinear(s.mips[l0 + 1], uf * s.per_m_s[l0 + 1] - 0.5f, vf * s.per_m_r[l0 + 1] - 0.5f, c1);
     return {c1[0] * k, c1[1] * k, c1[2] * k};
   }
   bilinear(s.mips[l0], uf * s.per_m_s[l0] - 0.5f, vf * s.per_m_r[l0] - 0.5f, c0);
-  if (f < 0.03f || l0 + 1 >= n) return {c0[0] * k, c0[1] * k, c0[2] * k};
+  if (f <= 0.0f || l0 + 1 >= n) return {c0[0] * k, c0[1] * k, c0[2] * k};
   bilinear(s.mips[l0 + 1], uf * s.per_m_s[l0 + 1] - 0.5f, vf * s.per_m_r[l0 + 1] - 0.5f, c1);
   const float g = 1.0f - f;
   return {(g * c0[0] + f * c1[0]) * k, (g * c0[1] + f * c1[1]) * k, (g * c0[2] + f * c1[2]) * k};

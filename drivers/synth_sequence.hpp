@@ -21,7 +21,7 @@ struct SequenceOptions {
   bool noise = true;            ///< false: no colour noise, exact depth without dropouts (range limits kept)
   bool exposure = true;         ///< false: ignore the scenario's exposure schedule (gain 1)
   double motion_blur_ms = -1;   ///< rotational motion blur exposure; < 0 = scenario default, 0 = off
-  int aa_grid = 3;              ///< silhouette anti-aliasing samples per axis (1 = off)
+  int aa_grid = 2;              ///< silhouette anti-aliasing samples per axis (1 = off)
   DepthModel depth;             ///< depth sensor model (`noise = false` disables it)
   ColourModel colour;           ///< colour sensor model (`noise = false` disables its noise)
 

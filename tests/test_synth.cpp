@@ -277,7 +277,7 @@ TEST_CASE("Silhouette edges are anti-aliased", "[synth]") {
       }
     return n;
   };
-  const int aa = midTones(3), none = midTones(1);
+  const int aa = midTones(2), none = midTones(1);
   INFO("pixels between black and white: anti-aliased " << aa << ", without " << none);
   CHECK(none == 0);
   CHECK(aa > 300);

@@ -81,9 +81,12 @@ int run(const std::vector<std::string>& argv) {
   const auto t0 = std::chrono::steady_clock::now();
   synth::Sequence seq(name, o);
   const auto t1 = std::chrono::steady_clock::now();
+  double last_shown = -1;
   synth::writeTumFolder(seq, out, [&](int done, int total) {
     if (!progress) return;
     const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+    if (done < total && s - last_shown < 0.25) return;  // a few updates per second
+    last_shown = s;
     std::fprintf(stderr, "\rsynth %s: %d/%d frames (%.1f frames/s)%s", name.c_str(), done, total, done / std::max(s, 1e-9), done == total ? "\n" : "");
     std::fflush(stderr);
   });
