@@ -28,7 +28,22 @@ void printAccuracy(std::ostream& os, const Trajectory& est, const GroundTruth& g
     return;
   }
 #ifdef RGBDVO_HAVE_METRICS
-  os << "accuracy:   (metrics call to be wired)\n";
+  try {
+    const AteResult ate = computeAte(gt.traj, est);
+    os << std::fixed << std::setprecision(4) << "accuracy:   ATE rmse " << ate.rmse_m << " m (max " << ate.max_m
+       << " m) over " << ate.matched << " poses";
+    try {
+      const RpeResult rpe = computeRpeSeconds(gt.traj, est, 1.0);
+      os << "; RPE over 1 s: " << rpe.trans_rmse_m << " m, " << std::setprecision(3) << rpe.rot_rmse_deg << " deg over "
+         << rpe.pairs << " pairs";
+    } catch (const std::exception& e) {
+      os << "; RPE over 1 s: none (" << e.what() << ")";
+    }
+    os << " (vs " << gt.origin << ")\n";
+    os.unsetf(std::ios::floatfield);
+  } catch (const std::exception& e) {
+    os << "accuracy:   none: " << e.what() << "\n";
+  }
 #else
   os << "accuracy:   not computed: this build has no core/metrics.hpp yet (" << est.size() << " poses, "
      << gt.traj.size() << " ground-truth poses from " << gt.origin << ")\n";
