@@ -10,6 +10,7 @@
 #include <algorithm>
 #include <chrono>
 #include <condition_variable>
+#include <atomic>
 #include <cstdio>
 #include <deque>
 #include <fcntl.h>
@@ -163,6 +164,9 @@ struct LcmPublisher::Impl {
   std::shared_ptr<LcmBus> bus;
   LcmChannels channels;
   size_t capacity = 0;  // messages
+  std::chrono::microseconds poll{2000};  // the sender's own wake-up period
+  std::atomic<size_t> queued_hint{0};
+  size_t queued_messages_hint() const { return queued_hint.load(std::memory_order_relaxed); }
   std::mutex mu;
   std::condition_variable cv, drained_cv;
   std::deque<Item> queue;
@@ -185,9 +189,13 @@ struct LcmPublisher::Impl {
       }
       queue.push_back(std::move(it));
       queued_messages += n_messages;
+      queued_hint.store(queued_messages, std::memory_order_relaxed);
       stats.queued += n_messages;
     }
-    cv.notify_one();
+    // No notify per message: waking the sender from the VO thread let the woken thread preempt
+    // the VO on a loaded machine (bench_runtime: 13 ms at p99 instead of 0.02 ms). The sender
+    // wakes itself every `poll`; only a half-full queue (a burst) is worth a wake-up.
+    if (queued_messages_hint() * 2 > capacity) cv.notify_one();
     return true;
   }
 
@@ -195,7 +203,8 @@ struct LcmPublisher::Impl {
     lcm::LCM& l = bus->lcm();
     std::unique_lock<std::mutex> lk(mu);
     for (;;) {
-      cv.wait(lk, [&] { return stop || !queue.empty(); });
+      cv.wait_for(lk, poll, [&] { return stop || !queue.empty(); });
+      if (!stop && queue.empty()) continue;
       if (queue.empty()) break;  // stop requested and drained
       Item it = std::move(queue.front());
       queue.pop_front();
@@ -210,6 +219,7 @@ struct LcmPublisher::Impl {
       }
       lk.lock();
       queued_messages -= it.is_frame ? 2 : 1;
+      queued_hint.store(queued_messages, std::memory_order_relaxed);
       stats.published += ok;
       stats.publish_errors += err;
       in_flight = false;
@@ -220,8 +230,11 @@ struct LcmPublisher::Impl {
   }
 };
 
-LcmPublisher::LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, size_t capacity)
+LcmPublisher::LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, size_t capacity, double poll_ms)
     : impl_(std::make_unique<Impl>()) {
+  if (!(poll_ms > 0 && poll_ms <= 1000))
+    throw std::invalid_argument("LcmPublisher: poll_ms = " + std::to_string(poll_ms) + ": must be in (0, 1000]");
+  impl_->poll = std::chrono::microseconds(static_cast<int64_t>(poll_ms * 1000));
   if (!bus) throw std::invalid_argument("LcmPublisher: null bus");
   if (channels.pose.empty() || channels.odometry.empty() || channels.tuning.empty())
     throw std::invalid_argument("LcmPublisher: channel names must not be empty");
@@ -336,6 +349,7 @@ bool LcmPublisher::publishTuning(const TuningEvent& e) {
 
 bool LcmPublisher::flush(double timeout_s) {
   std::unique_lock<std::mutex> lk(impl_->mu);
+  impl_->cv.notify_one();  // do not wait for the sender's next poll
   return impl_->drained_cv.wait_for(lk, std::chrono::duration<double>(timeout_s),
                                     [&] { return impl_->queue.empty() && !impl_->in_flight; });
 }

@@ -79,10 +79,16 @@ struct PublisherStats {
 /// Publishes frame results and tuning events from a dedicated thread. The caller's cost is
 /// filling two fixed-size structs and a mutex-guarded push; when the queue is full the message
 /// is dropped and counted (the VO thread never waits for the network).
+///
+/// The caller does not wake the sending thread for each message: on a loaded machine the woken
+/// thread preempts the caller (measured: 13 ms at p99 on the VO thread). The sender wakes itself
+/// every `poll_ms` (a condition-variable timed wait), and is woken early only when the queue is
+/// half full, on flush() and on destruction. Messages thus leave at most `poll_ms` late.
 class LcmPublisher {
  public:
-  /// `capacity`: messages buffered (>= 2). Throws std::invalid_argument for a null bus.
-  LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, size_t capacity = 256);
+  /// `capacity`: messages buffered (>= 2); `poll_ms` in (0, 1000]. Throws std::invalid_argument
+  /// for a null bus, empty channel names or a bad poll_ms.
+  LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, size_t capacity = 256, double poll_ms = 2.0);
   ~LcmPublisher();  ///< flushes (up to 2 s) and joins the thread
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;

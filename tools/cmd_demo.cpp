@@ -48,7 +48,7 @@ static int demoCommand(const std::vector<std::string>& argv) {
   SourceOptions so;
   so.frames = static_cast<int>(frames);
   std::unique_ptr<FrameSource> source = openSource(spec, so);
-  const GroundTruth gt = sourceGroundTruth(spec, *source);
+  const GroundTruth gt = sourceGroundTruth(spec, *source, so.frames, so.seed);
   const CameraIntrinsics camera = source->camera();
   RuntimeOptions ro;
   ro.max_frames = static_cast<uint64_t>(frames);

@@ -119,7 +119,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
 
   // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
-  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source);
+  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source, so.frames, so.seed);
 
   Runtime rt(std::move(source), camera, params, ro);
   auto collector = std::make_shared<TrajectoryCollector>();

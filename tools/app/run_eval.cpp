@@ -3,6 +3,12 @@
 #include <filesystem>
 #include <iomanip>
 
+// The synthetic bench's ground-truth entry point ships with drivers/synth_scenario.hpp.
+#if __has_include("drivers/synth_scenario.hpp")
+#include "drivers/synth_source.hpp"
+#define RGBDVO_HAVE_SYNTH_GT 1
+#endif
+
 #if __has_include("core/metrics.hpp")
 #include "core/metrics.hpp"
 #define RGBDVO_HAVE_METRICS 1
@@ -10,8 +16,18 @@
 
 namespace rgbdvo {
 
-GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource&) {
+GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource&, int frames, uint64_t seed) {
   GroundTruth gt;
+#ifdef RGBDVO_HAVE_SYNTH_GT
+  if (spec.rfind("synth:", 0) == 0) {
+    gt.traj = synthGroundTruth(spec.substr(6), frames, seed);
+    gt.origin = spec + " (by construction)";
+    return gt;
+  }
+#else
+  (void)frames;
+  (void)seed;
+#endif
   if (spec.rfind("tum:", 0) == 0) {
     const std::filesystem::path p = std::filesystem::path(spec.substr(4)) / "groundtruth.txt";
     if (std::filesystem::exists(p)) {

@@ -14,9 +14,10 @@ struct GroundTruth {
   std::string origin;  ///< where it came from (file, scenario), for the report
 };
 
-/// The source's own ground truth when it has one: tum:DIR -> DIR/groundtruth.txt if present.
-/// Throws std::runtime_error when that file exists but does not parse.
-GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource& source);
+/// The source's own ground truth when it has one: tum:DIR -> DIR/groundtruth.txt if present;
+/// synth:NAME -> the scenario's poses by construction (`frames`, `seed` as given to the source).
+/// Throws std::runtime_error when such a file exists but does not parse.
+GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource& source, int frames = 0, uint64_t seed = 0);
 
 /// "accuracy: ATE rmse ... m over N poses; RPE(1 s) ... m, ... deg over M pairs (vs ORIGIN)", or
 /// a line saying why there is none. Never throws for a poor match: it reports it.
