@@ -344,8 +344,8 @@ TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for ever
   REQUIRE(pid >= 0);
   if (pid == 0) {
     if (!freopen(out.c_str(), "w", stdout)) _exit(99);
-    // Paced replay of a long synthetic scene: it would take far longer than the test waits.
-    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", "synth:textured", "--frames", "3000", "--realtime",
+    // Paced replay of 300 synthetic frames (10 s at 30 Hz): longer than the test waits.
+    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", "synth:textured", "--frames", "300", "--realtime",
           "--trajectory", traj.c_str(), "--quiet", static_cast<char*>(nullptr));
     _exit(98);
   }
@@ -362,7 +362,7 @@ TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for ever
   REQUIRE(p != std::string::npos);
   const long processed = std::stol(text.substr(p + 12));
   CHECK(processed > 0);
-  CHECK(processed < 3000);
+  CHECK(processed < 300);
   std::ifstream t(traj);
   long lines = 0;
   for (std::string line; std::getline(t, line);)
