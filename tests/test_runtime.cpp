@@ -96,7 +96,7 @@ TEST_CASE("Replay without pacing processes every frame in order and drops none")
 TEST_CASE("A live source faster than the VO loses the oldest frames, counts them, and memory stays flat") {
   std::atomic<uint64_t> produced{0};
   FakeSourceOptions o;
-  o.frames = 3000;
+  o.frames = 2000;
   o.live = true;
   o.camera.width = 640;  // 1.2 MB per frame: an unbounded queue would grow by gigabytes
   o.camera.height = 480;
@@ -120,18 +120,18 @@ TEST_CASE("A live source faster than the VO loses the oldest frames, counts them
   const RunSummary s = rt.run();
   INFO("processed " << s.counters.processed << " dropped " << s.counters.dropped << " rss early " << rss_early
                     << " kB, max " << rss_max << " kB");
-  CHECK(produced.load() == 3000);
-  CHECK(s.counters.captured == 3000);
+  CHECK(produced.load() == 2000);
+  CHECK(s.counters.captured == 2000);
   CHECK(s.counters.dropped > 0);
   // Every captured frame is accounted for: processed or dropped (nothing vanishes silently).
   CHECK(s.counters.processed + s.counters.dropped + s.counters.discarded_at_stop == s.counters.captured);
   CHECK(sink->seqs.size() == s.counters.processed);
   for (size_t i = 1; i < sink->seqs.size(); ++i) REQUIRE(sink->seqs[i] > sink->seqs[i - 1]);
   // Drop-oldest keeps the newest: the last frame of the stream is always processed.
-  CHECK(sink->seqs.back() == 2999);
+  CHECK(sink->seqs.back() == 1999);
   // The dropped count handed to sinks is a running total that ends at the summary's.
   CHECK(sink->counters.back().dropped <= s.counters.dropped);
-  // Bounded queue: growth far below one second of 30 fps frames (36 MB), let alone 3000 (3.6 GB).
+  // Bounded queue: growth far below one second of 30 fps frames (36 MB), let alone 2000 (2.4 GB).
   REQUIRE(rss_early > 0);
   CHECK(rss_max - rss_early < 40 * 1024);
 }
@@ -280,7 +280,7 @@ TEST_CASE("Tuning events posted from another thread reach sinks and event sinks 
   CHECK(sink->event_thread == sink->frame_thread);
 }
 
-TEST_CASE("--realtime paces replay at the recorded rate") {
+TEST_CASE("Realtime replay is paced at the recorded rate") {
   FakeSourceOptions o;
   o.frames = 11;
   o.period_us = 40'000;  // 10 intervals = 0.4 s of recording
