@@ -5,8 +5,12 @@
 #include "drivers/frame_source.hpp"
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <functional>
 #include <set>
 #include <string>
@@ -84,5 +88,30 @@ class FakeSource : public FrameSource {
   std::atomic<uint64_t>* produced_;
   uint64_t seq_ = 0;
 };
+
+/// Writes `n` small frames (makeSmallFrame) as a TUM folder `dir` (rgb.txt, depth.txt, rgb/,
+/// depth/, camera.yaml with smallCamera()), stamps 1.0 + i * period_s seconds, for tests of
+/// `rgbdvo run --source tum:DIR` that need neither the shared data nor the synthetic bench.
+inline void writeSmallTumFolder(const std::filesystem::path& dir, int n, double period_s = 1.0 / 30) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir / "rgb");
+  fs::create_directories(dir / "depth");
+  const CameraIntrinsics cam = smallCamera();
+  std::ofstream(dir / "camera.yaml") << "fx: " << cam.fx << "\nfy: " << cam.fy << "\ncx: " << cam.cx << "\ncy: " << cam.cy
+                                     << "\nwidth: " << cam.width << "\nheight: " << cam.height
+                                     << "\ndepth_scale: " << cam.depth_scale << "\n";
+  std::ofstream rgb(dir / "rgb.txt"), depth(dir / "depth.txt");
+  rgb << "# color images\n";
+  depth << "# depth maps\n";
+  for (int i = 0; i < n; ++i) {
+    char stamp[32];
+    std::snprintf(stamp, sizeof stamp, "%.6f", 1.0 + i * period_s);
+    const Frame f = makeSmallFrame(static_cast<uint64_t>(i), 0, cam);
+    cv::imwrite((dir / "rgb" / (std::string(stamp) + ".png")).string(), f.rgb);
+    cv::imwrite((dir / "depth" / (std::string(stamp) + ".png")).string(), f.depth);
+    rgb << stamp << " rgb/" << stamp << ".png\n";
+    depth << stamp << " depth/" << stamp << ".png\n";
+  }
+}
 
 }  // namespace rgbdvo::test

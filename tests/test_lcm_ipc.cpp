@@ -2,6 +2,7 @@
 // loopback multicast route, never the host network), lcm-logger / lcm-logplayer round trips,
 // and the Python example listener decoding what C++ published. Where unshare is unavailable the
 // udpm parts fall back to file:// logs and say so.
+#include "fake_source.hpp"
 #include "test_support.hpp"
 
 #include "rgbdvo/odometry_t.hpp"
@@ -74,7 +75,17 @@ std::string field(const std::string& text, const std::string& key) {
 }
 
 constexpr int kFrames = 40;
-const std::string kRun = "\"$BIN/rgbdvo\" run --source synth:textured --frames 40 --quiet";
+// 40 small frames as a TUM folder written once per test process (no shared data needed).
+std::string tumFolder() {
+  static const std::string dir = [] {
+    const auto d = tempDir("ipc_tum");
+    writeSmallTumFolder(d, kFrames);
+    return d.string();
+  }();
+  return dir;
+}
+std::string runCmd() { return "\"$BIN/rgbdvo\" run --source tum:" + tumFolder() + " --quiet"; }
+std::string runCmdHost() { return binPath("rgbdvo") + " run --source tum:" + tumFolder() + " --quiet"; }
 
 }  // namespace
 
@@ -85,7 +96,7 @@ TEST_CASE("udpm between two processes in a private namespace: every frame arrive
   }
   const auto dir = tempDir("udpm2p");
   const Cmd c = inNamespace(dir, "\"$BIN/rgbdvo\" listen --lcm \"$U\" --count 40 --duration 60 > " + (dir / "l.txt").string() +
-                                     " &\nready " + (dir / "l.txt").string() + "\n" + kRun + " --trajectory " +
+                                     " &\nready " + (dir / "l.txt").string() + "\n" + runCmd() + " --trajectory " +
                                      (dir / "t.txt").string() + " --lcm \"$U\" > " + (dir / "run.txt").string() + "\nwait\n");
   const std::string l = readFile(dir / "l.txt");
   INFO(c.out << "\n--- listener:\n" << l << "\n--- run:\n" << readFile(dir / "run.txt"));
@@ -106,7 +117,7 @@ TEST_CASE("Without a multicast route, rgbdvo run --lcm udpm fails at start namin
   }
   const auto dir = tempDir("udpm_noroute");
   // A namespace with loopback down and no route: what a robot without multicast looks like.
-  const Cmd c = shell("timeout 60 unshare -rn '" + binPath("rgbdvo") + "' run --source synth:textured --frames 3 --trajectory " +
+  const Cmd c = shell("timeout 60 unshare -rn '" + binPath("rgbdvo") + "' run --source tum:" + tumFolder() + " --frames 3 --trajectory " +
                       (dir / "t.txt").string() + " --lcm 'udpm://239.255.76.67:7667?ttl=0'");
   INFO(c.out);
   CHECK(c.rc == 1);
@@ -123,7 +134,7 @@ TEST_CASE("An lcm-logger log of a run replays through lcm-logplayer into rgbdvo 
   const std::string log = (dir / "run.lcmlog").string();
   if (!haveUnshare()) {
     WARN("`unshare -rn` unavailable: recording with the file:// provider instead of lcm-logger over udpm");
-    const Cmd rec = shell(binPath("rgbdvo") + " run --source synth:textured --frames 40 --quiet --trajectory " +
+    const Cmd rec = shell(runCmdHost() + " --trajectory " +
                           (dir / "t.txt").string() + " --lcm 'file://" + log + "?mode=w'");
     REQUIRE(rec.rc == 0);
   } else if (shell("command -v lcm-logger && command -v lcm-logplayer").rc != 0) {
@@ -131,7 +142,7 @@ TEST_CASE("An lcm-logger log of a run replays through lcm-logplayer into rgbdvo 
   } else {
     const std::string l = (dir / "l.txt").string();
     const Cmd c = inNamespace(
-        dir, "lcm-logger -q -f --lcm-url=\"$U\" " + log + " & LOGGER=$!\nsleep 0.5\n" + kRun + " --trajectory " +
+        dir, "lcm-logger -q -f --lcm-url=\"$U\" " + log + " & LOGGER=$!\nsleep 0.5\n" + runCmd() + " --trajectory " +
                  (dir / "t.txt").string() + " --lcm \"$U\" > /dev/null\nsleep 0.5\nkill -INT $LOGGER\nwait $LOGGER || true\n" +
                  "\"$BIN/rgbdvo\" listen --lcm \"$U\" --count 40 --duration 60 > " + l + " &\nready " + l +
                  "\nlcm-logplayer -s 4 --lcm-url=\"$U\" " + log + "\nwait\n");
@@ -183,7 +194,7 @@ TEST_CASE("The Python listener (PyPI lcm + lcm-gen --python types) decodes what 
   const std::string types = std::string(RGBDVO_BIN_DIR) + "/../lcm_gen/python";
   SECTION("from a log file") {
     const std::string log = (dir / "py.lcmlog").string(), traj = (dir / "t.txt").string();
-    REQUIRE(shell(binPath("rgbdvo") + " run --source synth:textured --frames 40 --quiet --trajectory " + traj +
+    REQUIRE(shell(runCmdHost() + " --trajectory " + traj +
                   " --lcm 'file://" + log + "?mode=w'").rc == 0);
     const Cmd c = shell(py + " " + listenPy() + " --quiet --types " + types + " --lcm 'file://" + log + "?mode=r&speed=0'");
     INFO(c.out);
@@ -215,7 +226,7 @@ TEST_CASE("The Python listener (PyPI lcm + lcm-gen --python types) decodes what 
     }
     const std::string l = (dir / "pl.txt").string();
     const Cmd c = inNamespace(dir, py + " " + listenPy() + " --types " + types + " --lcm \"$U\" --count 40 --duration 60 > " + l +
-                                       " &\nready " + l + "\n" + kRun + " --trajectory " + (dir / "t2.txt").string() +
+                                       " &\nready " + l + "\n" + runCmd() + " --trajectory " + (dir / "t2.txt").string() +
                                        " --lcm \"$U\" > /dev/null\nwait\n");
     const std::string out = readFile(l);
     INFO(c.out << "\n--- python:\n" << out);

@@ -339,13 +339,15 @@ TEST_CASE("Trajectory and stats sinks write one flushed line per frame with ever
 
 TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for every processed frame") {
   const auto dir = tempDir("sigint");
+  writeSmallTumFolder(dir / "tum", 300);
+  const std::string src = "tum:" + (dir / "tum").string();
   const std::string traj = (dir / "traj.txt").string(), out = (dir / "out.txt").string();
   const pid_t pid = fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
     if (!freopen(out.c_str(), "w", stdout)) _exit(99);
-    // Paced replay of 300 synthetic frames (10 s at 30 Hz): longer than the test waits.
-    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", "synth:textured", "--frames", "300", "--realtime",
+    // Paced replay of 300 frames (10 s at 30 Hz): longer than the test waits.
+    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", src.c_str(), "--realtime",
           "--trajectory", traj.c_str(), "--quiet", static_cast<char*>(nullptr));
     _exit(98);
   }
