@@ -1,7 +1,7 @@
 # rgbdvo run configuration: every key, with its default. `rgbdvo run --config FILE`;
 # command-line options override the file.
 source: synth:textured          # tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
-camera: ros_default             # a preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or a map:
+#camera: ros_default            # default: the source's own camera (a folder's camera.yaml, ROS default for TUM); a preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or a map:
 #camera: {preset: tum_fr1, depth_scale: 5000, distortion: [0, 0, 0, 0, 0]}
 params: op2                     # manual | op1 | op2 | a YAML file | a map of parameter: value
 runtime:
