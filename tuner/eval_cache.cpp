@@ -1,0 +1,235 @@
+#include "tuner/eval_cache.hpp"
+
+#include "drivers/tum_source.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <condition_variable>
+#include <filesystem>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+namespace {
+
+double secondsSince(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// Runs fn(i) for i in [0, n) on the pool (or inline), waits for all; rethrows the first error.
+template <class Fn>
+void parallelFor(int n, ThreadPool* pool, Fn fn) {
+  if (!pool || pool->threads() <= 1 || n <= 1) {
+    for (int i = 0; i < n; ++i) fn(i);
+    return;
+  }
+  std::mutex mu;
+  std::condition_variable cv;
+  int left = n;
+  std::string error;
+  auto finish = [&](const std::string& e) {
+    std::lock_guard<std::mutex> lk(mu);
+    if (!e.empty() && error.empty()) error = e;
+    if (--left == 0) cv.notify_all();
+  };
+  for (int i = 0; i < n; ++i) {
+    auto task = [&, i] {
+      try {
+        fn(i);
+        finish("");
+      } catch (const std::exception& ex) {
+        finish(ex.what());
+      } catch (...) {
+        finish("unknown exception");
+      }
+    };
+    if (!pool->submit(task, [&] { finish("cancelled"); })) finish("thread pool not running");
+  }
+  std::unique_lock<std::mutex> lk(mu);
+  cv.wait(lk, [&] { return left == 0; });
+  if (!error.empty()) throw std::runtime_error(error);
+}
+
+size_t featureBytes(const FrameFeatures& f) {
+  return f.keypoints.size() * (sizeof(cv::KeyPoint) + sizeof(Eigen::Vector3d) + sizeof(int)) +
+         f.descriptors.total() + f.detected_response.size() * sizeof(float);
+}
+
+// Parameters that change what detection and the depth check produce (all but tau_a, which the
+// cache handles by selection).
+bool sameDetection(const VoParams& a, const VoParams& b, std::string* why) {
+  auto differ = [&](const char* name, double x, double y) {
+    if (x == y) return false;
+    if (why) *why = std::string(name) + " = " + std::to_string(y) + " differs from the cache's " + std::to_string(x);
+    return true;
+  };
+  return !(differ("akaze_octaves", a.akaze_octaves, b.akaze_octaves) ||
+           differ("akaze_sublevels", a.akaze_sublevels, b.akaze_sublevels) ||
+           differ("akaze_diffusivity", a.akaze_diffusivity, b.akaze_diffusivity) ||
+           differ("min_depth_m", a.min_depth_m, b.min_depth_m) || differ("max_depth_m", a.max_depth_m, b.max_depth_m) ||
+           differ("max_depth_step_m", a.max_depth_step_m, b.max_depth_step_m));
+}
+
+void addPose(VoRun& out, const FrameResult& r) {
+  if (r.status == VoStatus::kBadFrame) return;
+  out.est.push_back({static_cast<double>(r.utime) * 1e-6, r.T_world_cur});
+  if (r.status == VoStatus::kSuccess) ++out.tracked;
+  else if (r.status != VoStatus::kFirstFrame) ++out.failed;
+}
+
+}  // namespace
+
+Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt) {
+  Sequence s;
+  s.dir = dir;
+  s.name = std::filesystem::path(dir).filename().string();
+  if (s.name.empty()) s.name = std::filesystem::path(dir).parent_path().filename().string();
+  auto src = makeTumSource(dir, opt);
+  s.cam = src->camera();
+  for (;;) {
+    SourceItem item = src->next();
+    if (item.kind == SourceItem::Kind::kEnd) break;
+    if (item.kind == SourceItem::Kind::kFailed)
+      throw std::runtime_error("sequence " + dir + ": source failed after " + std::to_string(s.frames.size()) +
+                               " frames: " + item.error);
+    if (item.kind == SourceItem::Kind::kBadFrame) {
+      Frame placeholder;
+      placeholder.seq = item.frame.seq;
+      placeholder.utime = item.frame.utime;
+      placeholder.source_name = item.frame.source_name;
+      s.frames.push_back(std::move(placeholder));
+      s.bad_reason.push_back(item.error.empty() ? "bad frame" : item.error);
+      continue;
+    }
+    std::string bad = validateFrame(item.frame, s.cam.width, s.cam.height);
+    s.frames.push_back(std::move(item.frame));
+    s.bad_reason.push_back(bad);
+  }
+  if (s.frames.empty()) throw std::runtime_error("sequence " + dir + ": no frames");
+  const std::string gt = (std::filesystem::path(dir) / "groundtruth.txt").string();
+  if (std::filesystem::exists(gt)) s.gt = readTumTrajectory(gt);
+  return s;
+}
+
+SequenceCache::SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo, ThreadPool* pool)
+    : seq_(std::move(seq)), detect_(detect), tau_lo_(tau_lo) {
+  const ParamSpec* spec = findParam("tau_a");
+  if (!(tau_lo >= spec->lo && tau_lo <= spec->hi))
+    throw std::invalid_argument("feature cache: tau_lo = " + std::to_string(tau_lo) + ": must be in [" +
+                                std::to_string(spec->lo) + ", " + std::to_string(spec->hi) + "]");
+  detect_.tau_a = tau_lo;
+  const int n = static_cast<int>(seq_->frames.size());
+  features_.resize(n);
+  seq0_ = n ? seq_->frames[0].seq : 0;
+  for (int i = 0; i < n; ++i)
+    if (seq_->frames[i].seq != seq0_ + static_cast<uint64_t>(i))
+      throw std::invalid_argument("feature cache: " + seq_->name + ": frame " + std::to_string(i) + " has seq " +
+                                  std::to_string(seq_->frames[i].seq) + ", expected consecutive seqs from " +
+                                  std::to_string(seq0_));
+  auto t0 = std::chrono::steady_clock::now();
+  parallelFor(n, pool, [&](int i) {
+    if (!seq_->bad_reason[i].empty()) return;
+    features_[i] = extractFeatures(seq_->frames[i], seq_->cam, detect_);
+  });
+  stats_.detect_s = secondsSince(t0);
+  for (const auto& f : features_)
+    if (f) {
+      stats_.bytes += featureBytes(*f);
+      stats_.keypoints_total += f->size();
+    }
+  // Consecutive good frames: the reference in the common case.
+  std::vector<std::pair<int, int>> pairs;
+  int prev = -1;
+  for (int i = 0; i < n; ++i) {
+    if (!features_[i]) continue;
+    if (prev >= 0) pairs.emplace_back(prev, i);
+    prev = i;
+  }
+  for (const auto& pr : pairs) tables_[pr] = std::make_unique<Table>();
+  t0 = std::chrono::steady_clock::now();
+  parallelFor(static_cast<int>(pairs.size()), pool, [&](int k) { table(pairs[k].first, pairs[k].second); });
+  stats_.tables_s = secondsSince(t0);
+  std::lock_guard<std::mutex> lk(mu_);
+  stats_.lazy_tables = 0;  // the up-front ones do not count as lazy
+}
+
+int SequenceCache::indexOf(uint64_t seq) const {
+  const int64_t i = static_cast<int64_t>(seq) - static_cast<int64_t>(seq0_);
+  if (i < 0 || i >= frames() || !features_[i])
+    throw std::invalid_argument("feature cache: " + seq_->name + ": no cached features for seq " + std::to_string(seq));
+  return static_cast<int>(i);
+}
+
+const SequenceCache::Table& SequenceCache::table(int ref_index, int cur_index) const {
+  Table* t = nullptr;
+  bool fresh = false;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    auto& slot = tables_[{ref_index, cur_index}];
+    if (!slot) {
+      slot = std::make_unique<Table>();
+      fresh = true;
+    }
+    t = slot.get();
+  }
+  // Built exactly once; concurrent users of the same pair wait for the builder.
+  std::call_once(t->once, [&] {
+    t->table = DistanceTable(*features_[ref_index], *features_[cur_index]);
+    std::lock_guard<std::mutex> lk(mu_);
+    ++stats_.tables;
+    stats_.bytes += t->table.bytes();
+    if (fresh) ++stats_.lazy_tables;
+  });
+  return *t;
+}
+
+std::vector<Match> SequenceCache::match(const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) const {
+  const Table& t = table(indexOf(ref.seq), indexOf(cur.seq));
+  return t.table.crossCheckMatch(ref, cur, max_hamming);
+}
+
+bool SequenceCache::compatible(const VoParams& p, std::string* why) const {
+  if (p.tau_a < tau_lo_) {
+    if (why) *why = "tau_a = " + std::to_string(p.tau_a) + " is below the cache's detection threshold " + std::to_string(tau_lo_);
+    return false;
+  }
+  return sameDetection(detect_, p, why);
+}
+
+VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
+  std::string why;
+  if (!compatible(p, &why)) throw std::invalid_argument("feature cache: " + seq_->name + ": " + why);
+  Odometry odo(seq_->cam, p);
+  odo.setMatcher([this](const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) {
+    return match(ref, cur, max_hamming);
+  });
+  VoRun out;
+  out.est.reserve(features_.size());
+  for (int i = 0; i < frames(); ++i) {
+    // A bad frame takes the odometry's own path (status kBadFrame, pose held), as in runFull.
+    FrameResult r = features_[i] ? odo.processFeatures(selectByResponse(*features_[i], p.tau_a))
+                                 : odo.process(seq_->frames[i]);
+    addPose(out, r);
+    if (keep_frames) out.frames.push_back(std::move(r));
+  }
+  return out;
+}
+
+SequenceCache::Stats SequenceCache::stats() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return stats_;
+}
+
+VoRun runFull(const Sequence& seq, const VoParams& p, bool keep_frames) {
+  Odometry odo(seq.cam, p);
+  VoRun out;
+  out.est.reserve(seq.frames.size());
+  for (const Frame& f : seq.frames) {
+    FrameResult r = odo.process(f);
+    addPose(out, r);
+    if (keep_frames) out.frames.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace rgbdvo

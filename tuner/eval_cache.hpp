@@ -1,0 +1,122 @@
+/// Fast candidate evaluation: what does not depend on theta is computed once per sequence.
+///
+/// theta = (d_E1, Gamma_o1, d_E2, Gamma_o2, tau_A). Of a VO run's cost, AKAZE's scale space,
+/// detection and descriptors, the depth check and back-projection, and the descriptor
+/// distances do not depend on the RANSAC parameters, and depend on tau_A only through which
+/// keypoints pass the threshold. So, per sequence:
+///  - frames are loaded once (Sequence);
+///  - AKAZE runs once per frame at the lowest tau_A of the search box (`tau_lo`), via
+///    extractFeatures(frame, cam, p) with p.tau_a = tau_lo;
+///  - a candidate gets selectByResponse(all, tau_a) per frame (the keypoints whose response
+///    passes its tau_A) and runs Odometry::processFeatures, which skips detection;
+///  - matching uses a DistanceTable per (reference, current) frame pair, plugged into the
+///    odometry with setMatcher. The odometry matches against its reference frame, which is the
+///    previous frame unless frames failed; tables for consecutive pairs are built up front, any
+///    other pair's table lazily on first use and kept (thread-safe, built once).
+/// Equivalence with a full re-run (Odometry::process on the frames at the same theta) is exact
+/// whenever the keypoint sets agree; AKAZE's non-maximum suppression can make a direct
+/// detection at tau_A differ slightly from the selection (tests/test_tuner_cache.cpp measures
+/// how often and bounds the effect on the trajectory).
+///
+/// The cache is valid only for candidates that change nothing but theta, the RANSAC knobs,
+/// max_hamming, min_inliers, max_failed_streak and the seed, and whose tau_A >= tau_lo
+/// (`compatible()`); anything else (e.g. another AKAZE knob) is evaluated by a full re-run.
+#pragma once
+
+#include "core/camera.hpp"
+#include "core/features.hpp"
+#include "core/frame.hpp"
+#include "core/odometry.hpp"
+#include "core/params.hpp"
+#include "core/trajectory.hpp"
+#include "drivers/frame_source.hpp"
+#include "tuner/thread_pool.hpp"
+
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rgbdvo {
+
+/// A sequence in memory: frames as the source delivered them, and its ground truth.
+struct Sequence {
+  std::string name;  ///< folder name, for messages and tables
+  std::string dir;
+  CameraIntrinsics cam;
+  std::vector<Frame> frames;   ///< a bad frame is kept with its seq/utime and empty images
+  std::vector<std::string> bad_reason;  ///< per frame; "" = good
+  Trajectory gt;               ///< empty when the folder has no groundtruth.txt
+};
+
+/// Reads a TUM folder through makeTumSource (drivers/tum_source.hpp) and DIR/groundtruth.txt.
+/// Throws SourceError / std::runtime_error naming the folder or file; a source that reports
+/// kFailed mid-stream is an error too.
+Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt = {});
+
+/// VO output of one run over a sequence.
+struct VoRun {
+  Trajectory est;                  ///< one pose per frame that is not a bad frame
+  std::vector<FrameResult> frames; ///< per frame (including bad ones), when requested
+  int tracked = 0;                 ///< frames with status kSuccess
+  int failed = 0;                  ///< frames with a failure status (not counting the first / bad frames)
+};
+
+/// Per-sequence cache of the theta-independent work.
+class SequenceCache {
+ public:
+  /// Detects every good frame of `seq` at `tau_lo` with `detect` (its tau_a is replaced),
+  /// on `pool` when given (one frame per task), and builds the consecutive-pair distance tables.
+  /// Throws std::invalid_argument when tau_lo is outside the parameter table's bounds.
+  SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo, ThreadPool* pool = nullptr);
+
+  const Sequence& sequence() const { return *seq_; }
+  double tauLo() const { return tau_lo_; }
+  int frames() const { return static_cast<int>(features_.size()); }
+  /// Full feature set of frame i (detected at tau_lo), or nullptr for a bad frame.
+  const FrameFeatures* features(int i) const { return features_[i] ? &*features_[i] : nullptr; }
+
+  /// True when `p` can be evaluated from this cache (see the header comment); else `why` says what differs.
+  bool compatible(const VoParams& p, std::string* why = nullptr) const;
+
+  /// Cross-checked matches between subsets of two cached frames (the Odometry::Matcher).
+  /// Exactly rgbdvo::crossCheckMatch(ref, cur, max_hamming). Thread-safe.
+  std::vector<Match> match(const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) const;
+
+  /// VO over the sequence from the cache. Precondition: compatible(p). Deterministic.
+  VoRun run(const VoParams& p, bool keep_frames = false) const;
+
+  struct Stats {
+    double detect_s = 0;        ///< wall time of the detection pass
+    double tables_s = 0;        ///< wall time of the up-front distance tables
+    int tables = 0;             ///< distance tables built so far (up-front + lazy)
+    int lazy_tables = 0;        ///< of those, built on demand (non-consecutive reference)
+    size_t bytes = 0;           ///< memory of features + tables (approximate)
+    int keypoints_total = 0;    ///< keypoints with depth at tau_lo, all frames
+  };
+  Stats stats() const;
+
+ private:
+  struct Table {
+    std::once_flag once;
+    DistanceTable table;
+  };
+  const Table& table(int ref_index, int cur_index) const;
+  int indexOf(uint64_t seq) const;
+
+  std::shared_ptr<const Sequence> seq_;
+  VoParams detect_;
+  double tau_lo_;
+  std::vector<std::optional<FrameFeatures>> features_;
+  uint64_t seq0_ = 0;
+  mutable std::mutex mu_;
+  mutable std::map<std::pair<int, int>, std::unique_ptr<Table>> tables_;
+  mutable Stats stats_;
+};
+
+/// The reference: a full VO run on the frames (Odometry::process, detection included).
+VoRun runFull(const Sequence& seq, const VoParams& p, bool keep_frames = false);
+
+}  // namespace rgbdvo

@@ -1,0 +1,106 @@
+#include "tuner/objective.hpp"
+
+#include "core/metrics.hpp"
+
+#include <cmath>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+const char* toString(Metric m) { return m == Metric::kAte ? "ate" : "rpe"; }
+
+Metric parseMetric(const std::string& s) {
+  if (s == "ate") return Metric::kAte;
+  if (s == "rpe") return Metric::kRpe;
+  throw std::invalid_argument("objective '" + s + "': expected ate or rpe");
+}
+
+VoObjective::VoObjective(std::vector<std::shared_ptr<const SequenceCache>> caches, ObjectiveOptions opt)
+    : caches_(std::move(caches)), opt_(std::move(opt)) {
+  if (caches_.empty()) throw std::invalid_argument("objective: no sequences");
+  if (opt_.vo_seeds.empty()) throw std::invalid_argument("objective: no VO seeds");
+  for (const auto& c : caches_)
+    if (c->sequence().gt.empty())
+      throw std::invalid_argument("objective: sequence " + c->sequence().dir + " has no groundtruth.txt");
+}
+
+double VoObjective::score(const Trajectory& gt, const Trajectory& est) const {
+  if (opt_.metric == Metric::kAte) return computeAte(gt, est, opt_.max_dt_s).rmse_m;
+  if (opt_.rpe_delta_frames > 0)
+    return computeRpeFrames(gt, est, opt_.rpe_delta_frames, opt_.max_dt_s, /*all_pairs=*/true).trans_rmse_m;
+  return computeRpeSeconds(gt, est, opt_.rpe_delta_s, opt_.max_dt_s).trans_rmse_m;
+}
+
+ObjectiveResult VoObjective::evaluate(const VoParams& p) const {
+  ObjectiveResult out;
+  out.cached = opt_.use_cache;
+  double sum = 0;
+  bool failed = false;
+  for (const auto& cache : caches_) {
+    const bool cached = opt_.use_cache && cache->compatible(p);
+    if (!cached) out.cached = false;
+    for (uint64_t seed : opt_.vo_seeds) {
+      double v = kInf;
+      try {
+        VoParams q = p;
+        q.seed = seed;
+        const VoRun run = cached ? cache->run(q) : runFull(cache->sequence(), q);
+        out.tracked += run.tracked;
+        out.failed += run.failed;
+        v = score(cache->sequence().gt, run.est);
+        if (!std::isfinite(v)) throw std::runtime_error("metric is not finite");
+      } catch (const std::exception& e) {
+        v = kInf;
+        if (out.error.empty())
+          out.error = cache->sequence().name + " (VO seed " + std::to_string(seed) + "): " + e.what();
+      }
+      if (!std::isfinite(v)) failed = true;
+      out.per_run.push_back(v);
+      sum += v;
+    }
+  }
+  out.fitness = failed ? kInf : sum / static_cast<double>(out.per_run.size());
+  return out;
+}
+
+std::vector<double> VoObjective::seedSpread(const VoParams& p, const std::vector<uint64_t>& seeds) const {
+  ObjectiveOptions o = opt_;
+  std::vector<double> out;
+  for (uint64_t s : seeds) {
+    o.vo_seeds = {s};
+    out.push_back(VoObjective(caches_, o).evaluate(p).fitness);
+  }
+  return out;
+}
+
+PoolObjective::Fn makeVoFitness(const VoObjective& objective, const SearchSpace& space, const VoParams& base) {
+  return [&objective, space, base](const Eigen::VectorXd& x) {
+    const ObjectiveResult r = objective.evaluate(space.apply(base, x));
+    if (!std::isfinite(r.fitness)) throw std::runtime_error(r.error.empty() ? "fitness not finite" : r.error);
+    return r.fitness;
+  };
+}
+
+Spread spreadOf(const std::vector<double>& v) {
+  Spread s;
+  double sum = 0;
+  for (double x : v) {
+    if (!std::isfinite(x)) {
+      ++s.failed;
+      continue;
+    }
+    if (s.n == 0 || x < s.min) s.min = x;
+    if (s.n == 0 || x > s.max) s.max = x;
+    sum += x;
+    ++s.n;
+  }
+  if (s.n == 0) return s;
+  s.mean = sum / s.n;
+  double ss = 0;
+  for (double x : v)
+    if (std::isfinite(x)) ss += (x - s.mean) * (x - s.mean);
+  s.sd = s.n > 1 ? std::sqrt(ss / (s.n - 1)) : 0.0;
+  return s;
+}
+
+}  // namespace rgbdvo
