@@ -1,0 +1,93 @@
+#!/usr/bin/env python3
+"""Plots of an `rgbdvo tune` run: OUT/best_fitness.png and OUT/particles.png.
+
+usage: python3 tools/plot_tuning.py OUT_DIR
+
+best_fitness.png: best fitness so far per iteration (and every evaluation as a dot).
+particles.png: candidate positions per iteration in the two projections of the paper's Fig. 7,
+(a) Gamma_o1 vs Gamma_o2 and (b) d_E1 vs d_E2, colour = iteration, marker size = tau_A
+(log scale), the best candidate as a large black dot. With --params tau_a: tau_A per iteration.
+"""
+import csv
+import math
+import os
+import sys
+
+
+def load(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def main():
+    if len(sys.argv) != 2:
+        print(__doc__.strip(), file=sys.stderr)
+        return 2
+    out = sys.argv[1]
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        print("plot_tuning.py: matplotlib is missing (apt-get install python3-matplotlib)", file=sys.stderr)
+        return 1
+    try:
+        evals = load(os.path.join(out, "evaluations.csv"))
+        iters = load(os.path.join(out, "iterations.csv"))
+    except OSError as e:
+        print(f"plot_tuning.py: {e}", file=sys.stderr)
+        return 1
+    good = [e for e in evals if e["evaluated"] == "1" and math.isfinite(float(e["fitness"]))]
+
+    fig, ax = plt.subplots(figsize=(6, 4))
+    ax.plot([int(r["iteration"]) for r in iters], [float(r["best_fitness"]) for r in iters], "k-o", label="best so far")
+    ax.scatter([int(e["iteration"]) for e in good], [float(e["fitness"]) for e in good], s=6, alpha=0.4, label="evaluations")
+    fin = [float(e["fitness"]) for e in good]
+    if fin:
+        lo, hi = min(fin), sorted(fin)[int(0.9 * (len(fin) - 1))]
+        ax.set_ylim(lo - 0.05 * (hi - lo + 1e-9), hi + 0.05 * (hi - lo + 1e-9))
+    ax.set_xlabel("iteration")
+    ax.set_ylabel("fitness [m]")
+    ax.set_title("best fitness per iteration")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "best_fitness.png"), dpi=120)
+
+    pts = [e for e in evals if e["evaluated"] == "1" or e["fitness"] != "inf"]
+    if not pts:
+        return 0
+    n_iter = max(int(e["iteration"]) for e in pts)
+    best = min(good, key=lambda e: float(e["fitness"])) if good else None
+    cmap = plt.get_cmap("viridis")
+    col = [int(e["iteration"]) for e in pts]
+    if "gamma_o1" in pts[0]:
+        tau = [float(e["tau_a"]) for e in pts]
+        lt = [math.log10(t) for t in tau]
+        size = [8 + 40 * (v - min(lt)) / (max(lt) - min(lt) + 1e-12) for v in lt]
+        fig, axs = plt.subplots(1, 2, figsize=(11, 4.8))
+        for ax, (xa, ya, label) in zip(axs, [("gamma_o1", "gamma_o2", "(a)"), ("d_e1_m", "d_e2_m", "(b)")]):
+            sc = ax.scatter([float(e[xa]) for e in pts], [float(e[ya]) for e in pts], c=col, s=size, cmap=cmap,
+                            vmin=0, vmax=max(1, n_iter), alpha=0.7, edgecolors="none")
+            if best:
+                ax.scatter([float(best[xa])], [float(best[ya])], c="k", s=120, marker="o", label="best")
+                ax.legend(loc="best")
+            ax.set_xlabel(xa)
+            ax.set_ylabel(ya)
+            ax.set_title(f"{label} {xa} vs {ya} (size = tau_A, log)")
+        fig.colorbar(sc, ax=axs, label="iteration")
+    else:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        sc = ax.scatter(col, [float(e["tau_a"]) for e in pts], c=col, cmap=cmap, s=12)
+        if best:
+            ax.scatter([int(best["iteration"])], [float(best["tau_a"])], c="k", s=120, label="best")
+            ax.legend()
+        ax.set_yscale("log")
+        ax.set_xlabel("iteration")
+        ax.set_ylabel("tau_A")
+        ax.set_title("candidates per iteration")
+    fig.savefig(os.path.join(out, "particles.png"), dpi=120)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
