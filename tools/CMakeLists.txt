@@ -26,4 +26,12 @@ if(RGBDVO_BUILD_BENCH)
     target_link_libraries(bench_vo PRIVATE opencv_rgbd)
     target_compile_definitions(bench_vo PRIVATE RGBDVO_HAVE_CV_RGBD=1)
   endif()
+  # pagmo (Debian libpagmo-dev): a benchmark-only library optimizer for bench_tuner compare.
+  # Without it bench_tuner builds and runs, minus the pagmo rows.
+  find_package(pagmo CONFIG QUIET)
+  if(TARGET bench_tuner AND TARGET Pagmo::pagmo)
+    target_link_libraries(bench_tuner PRIVATE Pagmo::pagmo)
+    target_compile_definitions(bench_tuner PRIVATE RGBDVO_HAVE_PAGMO=1)
+    message(STATUS "bench_tuner: with pagmo ${pagmo_VERSION}")
+  endif()
 endif()

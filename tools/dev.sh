@@ -15,7 +15,7 @@ jobs=${RGBDVO_JOBS:-$(nproc)}
 pkgs=(build-essential cmake pkg-config
       libeigen3-dev libopencv-dev libopencv-contrib-dev libyaml-cpp-dev catch2
       libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
-      python3 python3-venv python3-numpy python3-matplotlib iproute2 util-linux)
+      python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux)
 
 install_missing() {
   local missing=()
