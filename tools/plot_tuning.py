@@ -2,6 +2,7 @@
 """Plots of an `rgbdvo tune` run: OUT/best_fitness.png and OUT/particles.png.
 
 usage: python3 tools/plot_tuning.py OUT_DIR
+       python3 tools/plot_tuning.py --compare DIR   (bench_tuner compare: DIR/compare.csv -> DIR/compare.png)
 
 best_fitness.png: best fitness so far per iteration (and every evaluation as a dot).
 particles.png: candidate positions per iteration in the two projections of the paper's Fig. 7,
@@ -19,7 +20,32 @@ def load(path):
         return list(csv.DictReader(f))
 
 
+def compare(out):
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    rows = load(os.path.join(out, "compare.csv"))
+    fig, ax = plt.subplots(figsize=(6.5, 4.2))
+    for m in dict.fromkeys(r["method"] for r in rows):
+        pts = [(int(r["evaluations"]), float(r["best_fitness"])) for r in rows if r["method"] == m]
+        pts = [p for p in pts if math.isfinite(p[1])]
+        ax.step([p[0] for p in pts], [p[1] for p in pts], where="post", label=m, marker=".")
+    ax.set_xlabel("evaluations")
+    ax.set_ylabel("best ATE RMSE [m]")
+    ax.set_title("best fitness against evaluations (equal budget)")
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(os.path.join(out, "compare.png"), dpi=120)
+    return 0
+
+
 def main():
+    if len(sys.argv) == 3 and sys.argv[1] == "--compare":
+        try:
+            return compare(sys.argv[2])
+        except ImportError:
+            print("plot_tuning.py: matplotlib is missing (apt-get install python3-matplotlib)", file=sys.stderr)
+            return 1
     if len(sys.argv) != 2:
         print(__doc__.strip(), file=sys.stderr)
         return 2
@@ -73,7 +99,8 @@ def main():
                 ax.legend(loc="best")
             ax.set_xlabel(xa)
             ax.set_ylabel(ya)
-            ax.set_title(f"{label} {xa} vs {ya} (size = tau_A, log)")
+            ax.set_title(f"{label} {xa} vs {ya}")
+        fig.suptitle("candidates per iteration (marker size = tau_A, log scale)")
         fig.colorbar(sc, ax=axs, label="iteration")
     else:
         fig, ax = plt.subplots(figsize=(6, 4))

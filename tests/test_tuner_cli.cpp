@@ -1,0 +1,77 @@
+// `rgbdvo tune` end to end on the 9-frame fr1_desk fixture: outputs, best.yaml loads, usage errors.
+#include "test_support.hpp"
+
+#include "config/config.hpp"
+
+#include <cstdlib>
+#include <fstream>
+#include <sstream>
+#include <sys/wait.h>
+
+using namespace rgbdvo;
+
+namespace {
+int run(const std::string& cmd) {
+  const int rc = std::system((cmd + " > /dev/null 2>&1").c_str());
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+int lines(const std::filesystem::path& p) {
+  std::ifstream in(p);
+  int n = 0;
+  for (std::string l; std::getline(in, l);) ++n;
+  return n;
+}
+}  // namespace
+
+TEST_CASE("rgbdvo tune writes the evaluation log, iterations, summary and a best.yaml that loads", "[cli][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_desk_9f");
+  const auto out = test::tempDir("tune_cli");
+  for (const std::string method : {"pso", "ea", "random"}) {
+    CAPTURE(method);
+    const auto o = out / method;
+    const std::string cmd = test::binPath("rgbdvo") + " tune --method " + method + " --params all --sequence " + dir +
+                            " --particles 4 --iterations 2 --stall 0 --threads 2 --report-seeds 2 --no-plot --quiet --out " +
+                            o.string();
+    REQUIRE(run(cmd) == 0);
+    for (const char* f : {"evaluations.csv", "iterations.csv", "summary.txt", "best.yaml"}) CHECK(std::filesystem::exists(o / f));
+    CHECK(lines(o / "iterations.csv") == 1 + 3);  // header + iterations 0..2
+    if (method != "ea") CHECK(lines(o / "evaluations.csv") == 1 + 4 * 3);
+    const VoParams p = loadParamsFile((o / "best.yaml").string());
+    CHECK(validate(p).empty());
+    CHECK(p.tau_a >= 1e-4);
+    CHECK(p.tau_a <= 1e-2);
+    std::ifstream s(o / "summary.txt");
+    std::stringstream ss;
+    ss << s.rdbuf();
+    CHECK_THAT(ss.str(), Catch::Contains("tuned") && Catch::Contains("manual") && Catch::Contains("op2"));
+  }
+  SECTION("the same seed gives the same evaluation log") {
+    const std::string base = test::binPath("rgbdvo") + " tune --params tau_a --sequence " + dir +
+                             " --particles 4 --iterations 1 --report-seeds 0 --no-plot --quiet --threads ";
+    REQUIRE(run(base + "1 --out " + (out / "a").string()) == 0);
+    REQUIRE(run(base + "2 --out " + (out / "b").string()) == 0);
+    // Columns up to fitness (the seconds column differs); compare the first 5 fields per line.
+    auto fields = [](const std::filesystem::path& p) {
+      std::ifstream in(p);
+      std::vector<std::string> v;
+      for (std::string l; std::getline(in, l);) {
+        size_t pos = 0;
+        for (int k = 0; k < 5 && pos != std::string::npos; ++k) pos = l.find(',', pos + 1);
+        v.push_back(l.substr(0, pos));
+      }
+      return v;
+    };
+    CHECK(fields(out / "a" / "evaluations.csv") == fields(out / "b" / "evaluations.csv"));
+  }
+}
+
+TEST_CASE("rgbdvo tune rejects bad usage with exit code 2 and a missing folder with 1", "[cli]") {
+  const std::string bin = test::binPath("rgbdvo") + " tune";
+  CHECK(run(bin + " --out /tmp/x") == 2);                                  // no --sequence
+  CHECK(run(bin + " --sequence /x --out /tmp/x --method sa") == 2);       // unknown method
+  CHECK(run(bin + " --sequence /x --out /tmp/x --objective psnr") == 2);  // unknown objective
+  CHECK(run(bin + " --sequence /x --out /tmp/x --params some") == 2);
+  CHECK(run(bin + " --sequence /x --out /tmp/x --threads 0") == 2);
+  const auto out = test::tempDir("tune_cli_missing");
+  CHECK(run(bin + " --sequence /nonexistent/tum --out " + out.string()) == 1);
+}
