@@ -200,3 +200,26 @@ TEST_CASE("Objective: common random numbers, seed averaging, fallback and failur
     CHECK_THROWS_WITH(fn(Eigen::VectorXd::Constant(1, 0.5)), Catch::Contains("VO seed 1"));
   }
 }
+
+TEST_CASE("A cache built from already extracted features (the on-line window) equals one built from frames",
+          "[cache][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
+  cv::setNumThreads(1);
+  auto seq = loadPrefix(dir, 10);
+  SequenceCache from_frames(seq, VoParams{}, kTauLo);
+  std::vector<std::optional<FrameFeatures>> feats;
+  Sequence meta = *seq;
+  for (int i = 0; i < from_frames.frames(); ++i) {
+    feats.emplace_back(*from_frames.features(i));
+    meta.frames[i].rgb.release();  // the window keeps features, not images
+    meta.frames[i].depth.release();
+  }
+  SequenceCache from_feats(std::make_shared<const Sequence>(std::move(meta)), std::move(feats), VoParams{}, kTauLo);
+  const VoParams p = namedParams("op1");
+  const VoRun a = from_frames.run(p), b = from_feats.run(p);
+  REQUIRE(a.est.size() == b.est.size());
+  for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == b.est[i].T_world_cam.matrix());
+  CHECK(from_feats.stats().tables == from_frames.stats().tables);
+  std::vector<std::optional<FrameFeatures>> short_list(3);
+  CHECK_THROWS_AS(SequenceCache(seq, std::move(short_list), VoParams{}, kTauLo), std::invalid_argument);
+}

@@ -111,27 +111,26 @@ Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt) {
   return s;
 }
 
-SequenceCache::SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo, ThreadPool* pool)
-    : seq_(std::move(seq)), detect_(detect), tau_lo_(tau_lo) {
+void SequenceCache::checkSeqs(double tau_lo) {
   const ParamSpec* spec = findParam("tau_a");
   if (!(tau_lo >= spec->lo && tau_lo <= spec->hi))
     throw std::invalid_argument("feature cache: tau_lo = " + std::to_string(tau_lo) + ": must be in [" +
                                 std::to_string(spec->lo) + ", " + std::to_string(spec->hi) + "]");
   detect_.tau_a = tau_lo;
   const int n = static_cast<int>(seq_->frames.size());
-  features_.resize(n);
+  if (seq_->bad_reason.size() != seq_->frames.size())
+    throw std::invalid_argument("feature cache: " + seq_->name + ": bad_reason has " +
+                                std::to_string(seq_->bad_reason.size()) + " entries for " + std::to_string(n) + " frames");
   seq0_ = n ? seq_->frames[0].seq : 0;
   for (int i = 0; i < n; ++i)
     if (seq_->frames[i].seq != seq0_ + static_cast<uint64_t>(i))
       throw std::invalid_argument("feature cache: " + seq_->name + ": frame " + std::to_string(i) + " has seq " +
                                   std::to_string(seq_->frames[i].seq) + ", expected consecutive seqs from " +
                                   std::to_string(seq0_));
-  auto t0 = std::chrono::steady_clock::now();
-  parallelFor(n, pool, [&](int i) {
-    if (!seq_->bad_reason[i].empty()) return;
-    features_[i] = extractFeatures(seq_->frames[i], seq_->cam, detect_);
-  });
-  stats_.detect_s = secondsSince(t0);
+}
+
+void SequenceCache::buildTables(ThreadPool* pool) {
+  const int n = static_cast<int>(features_.size());
   for (const auto& f : features_)
     if (f) {
       stats_.bytes += featureBytes(*f);
@@ -146,11 +145,37 @@ SequenceCache::SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams
     prev = i;
   }
   for (const auto& pr : pairs) tables_[pr] = std::make_unique<Table>();
-  t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   parallelFor(static_cast<int>(pairs.size()), pool, [&](int k) { table(pairs[k].first, pairs[k].second); });
   stats_.tables_s = secondsSince(t0);
-  std::lock_guard<std::mutex> lk(mu_);
-  stats_.lazy_tables = 0;  // the up-front ones do not count as lazy
+}
+
+SequenceCache::SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo, ThreadPool* pool)
+    : seq_(std::move(seq)), detect_(detect), tau_lo_(tau_lo) {
+  checkSeqs(tau_lo);
+  const int n = static_cast<int>(seq_->frames.size());
+  features_.resize(n);
+  const auto t0 = std::chrono::steady_clock::now();
+  parallelFor(n, pool, [&](int i) {
+    if (!seq_->bad_reason[i].empty()) return;
+    features_[i] = extractFeatures(seq_->frames[i], seq_->cam, detect_);
+  });
+  stats_.detect_s = secondsSince(t0);
+  buildTables(pool);
+}
+
+SequenceCache::SequenceCache(std::shared_ptr<const Sequence> seq, std::vector<std::optional<FrameFeatures>> features,
+                             const VoParams& detect, double tau_lo, ThreadPool* pool)
+    : seq_(std::move(seq)), detect_(detect), tau_lo_(tau_lo), features_(std::move(features)) {
+  checkSeqs(tau_lo);
+  if (features_.size() != seq_->frames.size())
+    throw std::invalid_argument("feature cache: " + seq_->name + ": " + std::to_string(features_.size()) +
+                                " feature sets for " + std::to_string(seq_->frames.size()) + " frames");
+  for (size_t i = 0; i < features_.size(); ++i)
+    if (features_[i] && features_[i]->seq != seq_->frames[i].seq)
+      throw std::invalid_argument("feature cache: " + seq_->name + ": features " + std::to_string(i) + " have seq " +
+                                  std::to_string(features_[i]->seq) + ", frame has " + std::to_string(seq_->frames[i].seq));
+  buildTables(pool);
 }
 
 int SequenceCache::indexOf(uint64_t seq) const {

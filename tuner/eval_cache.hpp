@@ -71,6 +71,12 @@ class SequenceCache {
   /// on `pool` when given (one frame per task), and builds the consecutive-pair distance tables.
   /// Throws std::invalid_argument when tau_lo is outside the parameter table's bounds.
   SequenceCache(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo, ThreadPool* pool = nullptr);
+  /// From features the caller already extracted with `detect` at `tau_lo` (the on-line tuner's
+  /// window: features[i] for seq->frames[i], nullopt for a bad frame). seq->frames may then be
+  /// placeholders without images (seq/utime only): only candidates compatible() with the cache
+  /// can be evaluated (a full re-run would see bad frames). Builds the consecutive-pair tables.
+  SequenceCache(std::shared_ptr<const Sequence> seq, std::vector<std::optional<FrameFeatures>> features,
+                const VoParams& detect, double tau_lo, ThreadPool* pool = nullptr);
 
   const Sequence& sequence() const { return *seq_; }
   double tauLo() const { return tau_lo_; }
@@ -104,6 +110,8 @@ class SequenceCache {
     DistanceTable table;
   };
   const Table& table(int ref_index, int cur_index) const;
+  void checkSeqs(double tau_lo);
+  void buildTables(ThreadPool* pool);
   int indexOf(uint64_t seq) const;
 
   std::shared_ptr<const Sequence> seq_;
