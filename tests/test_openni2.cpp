@@ -7,6 +7,7 @@
 
 #ifdef RGBDVO_HAVE_OPENNI2
 
+#include "core/odometry.hpp"
 #include "drivers/openni2/openni2_source.hpp"
 #include "fake_scene.hpp"
 
@@ -201,7 +202,8 @@ TEST_CASE("A recording of the synthetic device plays back the same frames, depth
     CHECK(src->camera().fx == Approx(525.0).epsilon(1e-5));  // the field of view was recorded
     Run r = readAll(*src, 1000);
     REQUIRE(r.last.kind == SourceItem::Kind::kEnd);
-    REQUIRE(r.frames.size() >= live.size());  // the recorder may hold a few frames more
+    REQUIRE(r.frames.size() >= live.size());  // the recorder may hold a frame or two more
+    CHECK(r.frames.size() <= live.size() + 2);
     std::map<int64_t, const Frame*> by_time;
     for (const auto& f : r.frames) by_time[f.utime] = &f;
     CHECK(by_time.size() == r.frames.size());
@@ -387,6 +389,47 @@ TEST_CASE("The empty recording Kinect-Gesture-Recognition/recording.oni gives a 
   CHECK(e.find("OpenNI2 cannot open the recording") != std::string::npos);
   CHECK(e.find("the recording is empty (header version 1.0.1.0, maxTimestamp 0: no frames were recorded)") != std::string::npos);
   CHECK(e.find('\n') == std::string::npos);
+}
+
+TEST_CASE("The odometry on a recording of the synthetic device tracks the device's known trajectory", "[openni2][vo]") {
+  FakeEnv env;
+  const auto dir = test::tempDir("oni_vo");
+  const std::string oni = (dir / "rec.oni").string();
+  std::vector<Frame> live;
+  REQUIRE(recordOni("openni2:", oni, 45, false, [&](const Frame& f) { live.push_back(f); }) == 45);
+  auto src = makeOpenni2Source(oni + "?speed=0", {});
+  Odometry vo_oni(src->camera(), VoParams{});
+  Odometry vo_live(src->camera(), VoParams{});
+  Eigen::Isometry3d T_gt0 = Eigen::Isometry3d::Identity();
+  double se = 0;
+  int n = 0, ok = 0;
+  for (;;) {
+    SourceItem it = src->next();
+    if (it.kind != SourceItem::Kind::kFrame) {
+      REQUIRE(it.kind == SourceItem::Kind::kEnd);
+      break;
+    }
+    const FrameResult r = vo_oni.process(it.frame);
+    if (static_cast<size_t>(n) < live.size()) {
+      // The same frames live and played back: the same poses, bit for bit.
+      REQUIRE(live[n].utime == it.frame.utime);
+      const FrameResult l = vo_live.process(live[n]);
+      CHECK(l.T_world_cur.matrix() == r.T_world_cur.matrix());
+    }
+    const Eigen::Isometry3d T_gt = fake::fakeTrajectory(std::round(it.frame.utime * 30.0 / 1e6) / 30.0);
+    if (n == 0) T_gt0 = T_gt;
+    // Both start at the origin: compare positions relative to the first frame.
+    se += ((T_gt0.inverse() * T_gt).translation() - r.T_world_cur.translation()).squaredNorm();
+    ok += r.status == VoStatus::kSuccess;
+    ++n;
+  }
+  const double rmse = std::sqrt(se / n);
+  INFO("frames " << n << ", success " << ok << ", translation RMSE " << rmse << " m");
+  REQUIRE(n >= 45);
+  CHECK(ok >= n - 2);     // all but the first frame (and at most one more) succeed
+  // Measured 1.7 mm; with fx and fy 10 % off it is 4.7 cm, with depth_scale 5000 for 1000 12 cm.
+  CHECK(rmse < 0.02);
+  WARN("odometry on the synthetic .oni: " << n << " frames, translation RMSE " << rmse << " m");
 }
 
 #endif  // RGBDVO_HAVE_OPENNI2

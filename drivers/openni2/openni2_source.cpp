@@ -748,8 +748,8 @@ int recordOni(const std::string& device_spec, const std::string& oni_path, int f
       break;
     }
   }
+  rec.stop();  // before the streams: stopping one stream can take a few frame periods of the other
   src.stopStreams();
-  rec.stop();
   rec.destroy();  // writes the seek tables and the end record
   if (!error.empty()) throw SourceError("record: " + error + " after " + std::to_string(got) + " of " + std::to_string(frames) + " frames ('" + oni_path + "' holds those)");
   return got;

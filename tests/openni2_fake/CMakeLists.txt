@@ -50,3 +50,18 @@ foreach(src ${openni2_tests})
     set_target_properties(${name} PROPERTIES BUILD_RPATH ${RGBDVO_OPENNI2_FAKE_ROOT})
   endif()
 endforeach()
+
+# Helpers for the ATE check: .oni -> TUM folder, and ATE of a trajectory against ground truth.
+add_executable(rgbdvo_fake_tool fake_tool.cpp)
+target_link_libraries(rgbdvo_fake_tool PRIVATE rgbdvo_drivers rgbdvo_core rgbdvo_fake_scene)
+add_dependencies(rgbdvo_fake_tool RgbdvoFakeDevice)
+
+if(POLICY CMP0110)
+  cmake_policy(SET CMP0110 NEW)  # test names with spaces, like the Catch2 ones
+endif()
+# `rgbdvo run` on openni2:REC.oni vs the same frames from a TUM folder (skipped, exit 77, until
+# this build has `rgbdvo run` and the tum: source).
+add_test(NAME "openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 150)
+set_tests_properties("openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
+  PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
