@@ -391,6 +391,46 @@ TEST_CASE("The empty recording Kinect-Gesture-Recognition/recording.oni gives a 
   CHECK(e.find('\n') == std::string::npos);
 }
 
+bool haveRunCommand() {
+  std::string out;
+  runChild(test::binPath("rgbdvo") + " --help", &out);
+  return out.find("\n  run ") != std::string::npos;
+}
+
+size_t poseLines(const std::string& path) {
+  std::ifstream in(path);
+  size_t n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+TEST_CASE("rgbdvo run on the synthetic device: an unplug ends the run with the trajectory flushed, no device exits 1", "[openni2][run]") {
+  if (!haveRunCommand()) {
+    WARN("skipped: this build has no 'rgbdvo run'");
+    return;
+  }
+  const auto dir = test::tempDir("run_unplug");
+  const std::string traj = (dir / "traj.txt").string();
+  const std::string env = "env LD_LIBRARY_PATH=" + std::string(RGBDVO_OPENNI2_FAKE_ROOT) + " ";
+  SECTION("unplugged after 20 frames") {
+    std::string out;
+    const int rc = runChild(env + "RGBDVO_FAKE_DISCONNECT_AFTER=20 " + test::binPath("rgbdvo") + " run --source openni2: --trajectory " + traj + " --quiet", &out);
+    INFO(out);
+    CHECK(rc == 1);
+    CHECK(out.find("unplugged") != std::string::npos);
+    const size_t n = poseLines(traj);
+    CHECK(n >= 10);  // every frame the odometry took is in the file
+    CHECK(n <= 20);
+  }
+  SECTION("no device") {
+    std::string out;
+    const int rc = runChild(env + "RGBDVO_FAKE_DEVICES=0 " + test::binPath("rgbdvo") + " run --source openni2: --trajectory " + traj, &out);
+    INFO(out);
+    CHECK(rc == 1);
+    CHECK(out.find("no OpenNI2 device found") != std::string::npos);
+  }
+}
+
 TEST_CASE("The odometry on a recording of the synthetic device tracks the device's known trajectory", "[openni2][vo]") {
   FakeEnv env;
   const auto dir = test::tempDir("oni_vo");
