@@ -418,9 +418,16 @@ TEST_CASE("rgbdvo run on the synthetic device: an unplug ends the run with the t
     INFO(out);
     CHECK(rc == 1);
     CHECK(out.find("unplugged") != std::string::npos);
+    // Every frame the odometry took is in the file (live frames the VO was too slow for are
+    // dropped by the runtime, so fewer than 20 may have been processed).
     const size_t n = poseLines(traj);
-    CHECK(n >= 10);  // every frame the odometry took is in the file
+    CHECK(n >= 1);
     CHECK(n <= 20);
+    const auto at = out.find(" processed");
+    if (at != std::string::npos) {
+      const auto b = out.find_last_not_of("0123456789", at - 1);
+      CHECK(n == std::stoul(out.substr(b + 1, at - b - 1)));
+    }
   }
   SECTION("no device") {
     std::string out;

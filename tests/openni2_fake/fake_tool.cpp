@@ -62,7 +62,7 @@ int oniToTum(const std::string& oni, const std::string& out, bool fake_gt) {
   }
   const CameraIntrinsics c = src->camera();
   std::ofstream cam(fs::path(out) / "camera.yaml");
-  cam.precision(12);
+  cam.precision(17);  // round-trips the doubles: the TUM replay gets the very same camera
   cam << "# intrinsics of " << src->describe() << "\nfx: " << c.fx << "\nfy: " << c.fy << "\ncx: " << c.cx << "\ncy: " << c.cy
       << "\nwidth: " << c.width << "\nheight: " << c.height << "\ndepth_scale: " << c.depth_scale << "\n";
   if (fake_gt) writeTumTrajectory((fs::path(out) / "groundtruth.txt").string(), gt);
