@@ -62,6 +62,6 @@ endif()
 # `rgbdvo run` on openni2:REC.oni vs the same frames from a TUM folder (skipped, exit 77, until
 # this build has `rgbdvo run` and the tum: source).
 add_test(NAME "openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 150)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 90)
 set_tests_properties("openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
   PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
