@@ -10,6 +10,10 @@
 #include "core/odometry.hpp"
 #include "drivers/openni2/openni2_source.hpp"
 #include "fake_scene.hpp"
+#if __has_include("drivers/synth_sequence.hpp")
+#include "drivers/synth_sequence.hpp"
+#define RGBDVO_TEST_HAVE_SYNTH 1
+#endif
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -26,8 +30,9 @@ using namespace rgbdvo;
 
 namespace {
 
-const char* kFakeVars[] = {"RGBDVO_FAKE_DEVICES", "RGBDVO_FAKE_DISCONNECT_AFTER", "RGBDVO_FAKE_RECONNECT_AFTER_MS",
-                           "RGBDVO_FAKE_STALL_AFTER", "RGBDVO_FAKE_NO_REGISTRATION", "RGBDVO_FAKE_FPS_SCALE"};
+const char* kFakeVars[] = {"RGBDVO_FAKE_DEVICES",        "RGBDVO_FAKE_DISCONNECT_AFTER", "RGBDVO_FAKE_RECONNECT_AFTER_MS",
+                           "RGBDVO_FAKE_STALL_AFTER",    "RGBDVO_FAKE_NO_REGISTRATION",  "RGBDVO_FAKE_FPS_SCALE",
+                           "RGBDVO_FAKE_SCENARIO",       "RGBDVO_FAKE_SEED",             "RGBDVO_FAKE_FRAMES"};
 
 /// Sets the fake driver's variables for one test and clears them all afterwards.
 struct FakeEnv {
@@ -184,6 +189,39 @@ TEST_CASE("The synthetic device delivers frames of the right size, depth scale a
     CHECK(src->describe().find("NOT registered") != std::string::npos);
   }
 }
+
+#ifdef RGBDVO_TEST_HAVE_SYNTH
+TEST_CASE("The synthetic device serves the synthetic bench's scenario, frame for frame", "[openni2][synth]") {
+  FakeEnv env({{"RGBDVO_FAKE_SCENARIO", "textured"}, {"RGBDVO_FAKE_FRAMES", "8"}});
+  auto src = makeOpenni2Source("", {});
+  const CameraIntrinsics cam = src->camera();
+  Run r = readAll(*src, 20);
+  src.reset();
+  INFO(r.last.error);
+  // 8 frames, then the scenario is over and the device stops delivering (a timeout).
+  REQUIRE(r.frames.size() == 8);
+  CHECK(r.last.kind == SourceItem::Kind::kFailed);
+  CHECK(r.last.error.find("delivered no frame") != std::string::npos);
+  synth::SequenceOptions so;
+  so.frames = 8;
+  so.camera = CameraIntrinsics{};  // the device's pinhole: 525, 525, 319.5, 239.5, 640x480
+  so.camera.depth_scale = 1000.0;   // its DEPTH_1_MM
+  CHECK(cam.fx == Approx(so.camera.fx).epsilon(1e-6));  // what the field of view says
+  const synth::Sequence seq("textured", so);
+  for (const Frame& f : r.frames) {
+    const int tick = static_cast<int>(std::lround(f.utime * 30.0 / 1e6));
+    INFO("tick " << tick);
+    REQUIRE(f.utime == synth::frameUtime(tick) - synth::kStartUtime);
+    const Frame want = seq.frame(tick);
+    CHECK(cv::countNonZero(f.depth != want.depth) == 0);
+    CHECK(cv::norm(f.rgb, want.rgb, cv::NORM_INF) == 0);
+  }
+  FakeEnv bad({{"RGBDVO_FAKE_SCENARIO", "nonesuch"}});
+  const std::string e = openError("");
+  CHECK(e.find("cannot open the first OpenNI2 device (OpenNI2: rgbdvo fake driver: RGBDVO_FAKE_SCENARIO=nonesuch: "
+               "synthetic scenario 'nonesuch': unknown") != std::string::npos);
+}
+#endif
 
 TEST_CASE("A recording of the synthetic device plays back the same frames, depth bit-exact", "[openni2]") {
   FakeEnv env;

@@ -356,7 +356,9 @@ void Openni2Source::openDevice() {
     for (int i = 0; i < list.getSize(); ++i) present.push_back(std::string(list[i].getUri()) + " (" + list[i].getName() + ")");
     const auto drivers = openni2DriversFound();
     const bool has_freenect = std::any_of(drivers.begin(), drivers.end(), [](const std::string& d) { return d.rfind("FreenectDriver", 0) == 0; });
-    std::string what = spec_.target.empty() ? "no OpenNI2 device found" : "cannot open device '" + spec_.target + "'";
+    const std::string what = !spec_.target.empty() ? "cannot open device '" + spec_.target + "'"
+                             : present.empty()      ? "no OpenNI2 device found"
+                                                    : "cannot open the first OpenNI2 device";
     throw SourceError(spec_.text + ": " + what + " (" + reason + "); devices present: " + (present.empty() ? "none" : join(present, ", ")) +
                       "; drivers in " + join(openni2DriverFolders(), ", ") + ": " + (drivers.empty() ? "none" : join(drivers, ", ")) +
                       "; check that the sensor is plugged in and powered, that your user may open it (udev rules for USB 1d27:* "

@@ -37,6 +37,30 @@ target_include_directories(RgbdvoFakeDevice PRIVATE ${OPENNI2_INCLUDE_DIR})
 target_link_libraries(RgbdvoFakeDevice PRIVATE rgbdvo_fake_scene Threads::Threads)
 set_target_properties(RgbdvoFakeDevice PROPERTIES PREFIX "lib" SUFFIX ".so.0"
   LIBRARY_OUTPUT_DIRECTORY ${fake_drivers})
+# A symbol left undefined would only show as OpenNI2 silently skipping the driver.
+target_link_options(RgbdvoFakeDevice PRIVATE -Wl,--no-undefined)
+
+# With the synthetic bench in the tree (drivers/synth_*), the device can serve its scenarios
+# (RGBDVO_FAKE_SCENARIO). Its sources are compiled into the module again, position-independent,
+# rather than linking the static rgbdvo_drivers (not built with -fPIC).
+set(synth_sources ${CMAKE_SOURCE_DIR}/drivers/synth_scene.cpp ${CMAKE_SOURCE_DIR}/drivers/synth_scenario.cpp
+  ${CMAKE_SOURCE_DIR}/drivers/synth_render.cpp ${CMAKE_SOURCE_DIR}/drivers/synth_sequence.cpp)
+set(have_synth ON)
+foreach(f ${synth_sources})
+  if(NOT EXISTS ${f})
+    set(have_synth OFF)
+  endif()
+endforeach()
+if(have_synth)
+  target_sources(RgbdvoFakeDevice PRIVATE ${synth_sources} ${CMAKE_SOURCE_DIR}/core/camera.cpp
+    ${CMAKE_SOURCE_DIR}/core/trajectory.cpp ${CMAKE_SOURCE_DIR}/core/frame.cpp)
+  target_compile_definitions(RgbdvoFakeDevice PRIVATE RGBDVO_FAKE_HAVE_SYNTH=1)
+  target_include_directories(RgbdvoFakeDevice PRIVATE ${CMAKE_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(RgbdvoFakeDevice PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
+  set(fake_scenario textured)  # the ATE check records the bench's scenario
+else()
+  set(fake_scenario "")
+endif()
 # The driver API header has unused parameters and old-style casts we do not own.
 target_compile_options(RgbdvoFakeDevice PRIVATE -Wno-unused-parameter)
 
@@ -62,6 +86,6 @@ endif()
 # `rgbdvo run` on openni2:REC.oni vs the same frames from a TUM folder (skipped, exit 77, until
 # this build has `rgbdvo run` and the tum: source).
 add_test(NAME "openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 90)
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 90 "" ${fake_scenario})
 set_tests_properties("openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
   PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

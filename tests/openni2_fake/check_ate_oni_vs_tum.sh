@@ -2,19 +2,22 @@
 # `rgbdvo run --source openni2:REC.oni` on a recording of the synthetic OpenNI2 device gives an
 # ATE within 10 % of replaying the same frames from a TUM folder.
 #
-#   1. rgbdvo record-oni records FRAMES pairs from the synthetic device (private driver folder)
+#   1. rgbdvo record-oni records FRAMES pairs from the synthetic device (private driver folder),
+#      serving the synthetic bench's SCENARIO (e.g. textured; "" = the driver's own box room)
 #   2. rgbdvo_fake_tool oni-to-tum writes those frames as a TUM folder (+ camera.yaml with the
 #      source's intrinsics and depth_scale, + the device's ground truth)
 #   3. rgbdvo run on openni2:REC.oni?speed=0 and on tum:DIR (same camera), each trajectory
 #      scored by rgbdvo_fake_tool ate against the ground truth
 #
-# usage: check_ate_oni_vs_tum.sh BIN_DIR FAKE_ROOT [FRAMES] [WORK_DIR]
+# usage: check_ate_oni_vs_tum.sh BIN_DIR FAKE_ROOT [FRAMES] [WORK_DIR] [SCENARIO]
 # Exit 0 pass, 1 fail, 77 skipped (this build has no `rgbdvo run` or no tum: source yet).
 set -euo pipefail
 bin=$1
 root=$2
 frames=${3:-150}
-work=${4:-$(mktemp -d "${TMPDIR:-/tmp}/rgbdvo_ate_oni.XXXXXX")}
+work=${4:-}
+[ -n "$work" ] || work=$(mktemp -d "${TMPDIR:-/tmp}/rgbdvo_ate_oni.XXXXXX")
+scenario=${5:-}
 mkdir -p "$work"
 
 if ! "$bin/rgbdvo" --help 2>/dev/null | grep -q '^  run '; then
@@ -24,10 +27,16 @@ fi
 
 export LD_LIBRARY_PATH=$root  # the private libOpenNI2 that loads the synthetic device
 unset RGBDVO_FAKE_DEVICES RGBDVO_FAKE_DISCONNECT_AFTER RGBDVO_FAKE_RECONNECT_AFTER_MS RGBDVO_FAKE_STALL_AFTER \
-  RGBDVO_FAKE_NO_REGISTRATION RGBDVO_FAKE_FPS_SCALE
+  RGBDVO_FAKE_NO_REGISTRATION RGBDVO_FAKE_FPS_SCALE RGBDVO_FAKE_SCENARIO RGBDVO_FAKE_SEED RGBDVO_FAKE_FRAMES
+if [ -n "$scenario" ]; then
+  export RGBDVO_FAKE_SCENARIO=$scenario
+  gt_opt=(--scenario "$scenario")
+else
+  gt_opt=(--fake-groundtruth)
+fi
 
 "$bin/rgbdvo" record-oni --out "$work/rec.oni" --frames "$frames"
-"$bin/rgbdvo_fake_tool" oni-to-tum "$work/rec.oni" "$work/tum" --fake-groundtruth
+"$bin/rgbdvo_fake_tool" oni-to-tum "$work/rec.oni" "$work/tum" "${gt_opt[@]}"
 
 run() {  # name source [extra args]
   local name=$1 source=$2
@@ -46,7 +55,7 @@ run() {  # name source [extra args]
 
 ate_oni=$(run oni "openni2:$work/rec.oni?speed=0")
 ate_tum=$(run tum "tum:$work/tum" --camera "$work/tum/camera.yaml")
-echo "frames $frames: ATE openni2:REC.oni = $ate_oni m, tum:DIR = $ate_tum m (work dir $work)"
+echo "${scenario:-box room}, $frames frames: ATE openni2:REC.oni = $ate_oni m, tum:DIR = $ate_tum m (work dir $work)"
 awk -v a="$ate_oni" -v b="$ate_tum" 'BEGIN {
   d = a - b; if (d < 0) d = -d;
   rel = (b > 0) ? d / b : d;

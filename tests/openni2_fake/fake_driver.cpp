@@ -15,6 +15,12 @@
 //   RGBDVO_FAKE_STALL_AFTER=K         after K frames, stop delivering without any event
 //   RGBDVO_FAKE_NO_REGISTRATION=1     report depth-to-colour registration as unsupported
 //   RGBDVO_FAKE_FPS_SCALE=S           tick S times faster than the mode's fps (timestamps unchanged)
+//   RGBDVO_FAKE_SCENARIO=NAME         serve the synthetic bench's scenario NAME (drivers/synth_*:
+//                                     textured, fast-rotation, ...; its sensor model included)
+//                                     instead of the built-in box room; after the scenario's
+//                                     frames the device stops delivering
+//   RGBDVO_FAKE_SEED=S                the scenario's seed (default 0)
+//   RGBDVO_FAKE_FRAMES=N              the scenario's length (default: its own)
 
 // The -dev package ships the driver API without XnLib, whose allocation macros it uses.
 #define XN_NEW(type, ...) new type(__VA_ARGS__)
@@ -22,6 +28,11 @@
 #include <Driver/OniDriverAPI.h>
 
 #include "fake_scene.hpp"
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+#include "drivers/synth_sequence.hpp"
+
+#include <opencv2/imgproc.hpp>
+#endif
 
 #include <atomic>
 #include <chrono>
@@ -29,6 +40,7 @@
 #include <condition_variable>
 #include <cstdlib>
 #include <cstring>
+#include <memory>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -99,7 +111,7 @@ class FakeStream : public oni::driver::StreamBase {
   }
 
   /// Emits one frame (called by the device thread with the device's emission lock held).
-  void emit(uint64_t tick, int64_t timestamp_us, const float* depth_m, const uint8_t* rgb, const OniVideoMode& m) {
+  void emit(uint64_t tick, int64_t timestamp_us, const uint16_t* depth, const uint8_t* rgb, const OniVideoMode& m) {
     if (!started_) return;
     OniFrame* frame = getServices().acquireFrame();
     if (!frame) return;
@@ -108,16 +120,8 @@ class FakeStream : public oni::driver::StreamBase {
       getServices().releaseFrame(frame);
       return;
     }
-    if (type_ == ONI_SENSOR_DEPTH) {
-      auto* out = static_cast<uint16_t*>(frame->data);
-      const double units = m.pixelFormat == ONI_PIXEL_FORMAT_DEPTH_100_UM ? 10000.0 : 1000.0;
-      for (int i = 0; i < n; ++i) {
-        const double v = std::lround(depth_m[i] * units);
-        out[i] = static_cast<uint16_t>(v > 65535 ? 0 : v);  // beyond the range: no measurement
-      }
-    } else {
-      std::memcpy(frame->data, rgb, static_cast<size_t>(n) * 3);
-    }
+    if (type_ == ONI_SENSOR_DEPTH) std::memcpy(frame->data, depth, static_cast<size_t>(n) * 2);
+    else std::memcpy(frame->data, rgb, static_cast<size_t>(n) * 3);
     frame->sensorType = type_;
     frame->timestamp = static_cast<uint64_t>(timestamp_us);
     frame->frameIndex = static_cast<int>(tick + 1);
@@ -317,6 +321,9 @@ class FakeDevice : public oni::driver::DeviceBase {
     stall_after_ = envLong("RGBDVO_FAKE_STALL_AFTER", -1);
     registration_supported_ = envLong("RGBDVO_FAKE_NO_REGISTRATION", 0) == 0;
     fps_scale_ = envDouble("RGBDVO_FAKE_FPS_SCALE", 1.0);
+    if (const char* sc = std::getenv("RGBDVO_FAKE_SCENARIO")) scenario_ = sc;
+    seed_ = static_cast<uint64_t>(std::max(0L, envLong("RGBDVO_FAKE_SEED", 0)));
+    frames_ = static_cast<int>(std::max(0L, envLong("RGBDVO_FAKE_FRAMES", 0)));
     depth_modes_ = {mode(ONI_PIXEL_FORMAT_DEPTH_1_MM, 640, 480, 30), mode(ONI_PIXEL_FORMAT_DEPTH_100_UM, 640, 480, 30),
                     mode(ONI_PIXEL_FORMAT_DEPTH_1_MM, 320, 240, 30), mode(ONI_PIXEL_FORMAT_DEPTH_100_UM, 320, 240, 30)};
     color_modes_ = {mode(ONI_PIXEL_FORMAT_RGB888, 640, 480, 30), mode(ONI_PIXEL_FORMAT_RGB888, 320, 240, 30)};
@@ -326,7 +333,11 @@ class FakeDevice : public oni::driver::DeviceBase {
     sensors_[1].sensorType = ONI_SENSOR_COLOR;
     sensors_[1].numSupportedVideoModes = static_cast<int>(color_modes_.size());
     sensors_[1].pSupportedVideoModes = color_modes_.data();
-    rgbdvo::fake::FakeScene::instance();  // build the textures before the first tick
+    // Build the scene now, as opening a real device takes its time, so the first frame is quick.
+    if (scenario_.empty()) rgbdvo::fake::FakeScene::instance();
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+    else sequence_ = makeSequence(640, 480, 1000.0);  // the default modes; other modes rebuild it
+#endif
     thread_ = std::thread([this] { run(); });
   }
 
@@ -411,10 +422,63 @@ class FakeDevice : public oni::driver::DeviceBase {
     return false;
   }
 
+  /// One tick's images at one size: depth in `units` per metre (0 = none), RGB.
+  struct View {
+    int w = 0, h = 0;
+    double units = 0;
+    std::vector<uint16_t> depth;
+    std::vector<uint8_t> rgb;
+  };
+
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+  /// The scenario seen by a w x h camera with the device's pinhole, depth in `units` per metre.
+  std::unique_ptr<rgbdvo::synth::Sequence> makeSequence(int w, int h, double units) const {
+    rgbdvo::synth::SequenceOptions so;
+    so.seed = seed_;
+    so.frames = frames_;
+    so.camera.width = w;
+    so.camera.height = h;
+    so.camera.fx = rgbdvo::fake::fakeFx(w);
+    so.camera.fy = rgbdvo::fake::fakeFy(h);
+    so.camera.cx = (w - 1) / 2.0;
+    so.camera.cy = (h - 1) / 2.0;
+    so.camera.depth_scale = units;
+    return std::make_unique<rgbdvo::synth::Sequence>(scenario_, so);
+  }
+#endif
+
+  /// Renders tick `tick` into `v`; false when the scenario has no such frame.
+  bool render(uint64_t tick, int w, int h, double units, View& v) {
+    v.w = w;
+    v.h = h;
+    v.units = units;
+    const size_t n = static_cast<size_t>(w) * h;
+    v.depth.resize(n);
+    v.rgb.resize(n * 3);
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+    if (!scenario_.empty()) {
+      if (!sequence_ || sequence_->camera().width != w || sequence_->camera().height != h || sequence_->camera().depth_scale != units)
+        sequence_ = makeSequence(w, h, units);
+      if (tick >= static_cast<uint64_t>(sequence_->size())) return false;
+      const rgbdvo::Frame f = sequence_->frame(static_cast<int>(tick));
+      std::memcpy(v.depth.data(), f.depth.ptr<uint16_t>(), n * 2);
+      cv::Mat rgb(h, w, CV_8UC3, v.rgb.data());
+      cv::cvtColor(f.rgb, rgb, cv::COLOR_BGR2RGB);
+      return true;
+    }
+#endif
+    depth_m_.resize(n);
+    rgbdvo::fake::FakeScene::instance().render(tick / 30.0, w, h, depth_m_.data(), v.rgb.data());
+    for (size_t i = 0; i < n; ++i) {
+      const double z = std::lround(depth_m_[i] * units);
+      v.depth[i] = static_cast<uint16_t>(z > 65535 ? 0 : z);  // beyond the range: no measurement
+    }
+    return true;
+  }
+
   void run() {
     using namespace std::chrono;
-    std::vector<float> depth;
-    std::vector<uint8_t> rgb;
+    View view;
     uint64_t tick = 0;
     Clock::time_point t0{};
     bool have_t0 = false;
@@ -452,21 +516,31 @@ class FakeDevice : public oni::driver::DeviceBase {
       }
       const int64_t ts = static_cast<int64_t>(std::llround(tick * 1e6 / fps));
       std::lock_guard<std::mutex> lock(emit_mu_);
-      OniVideoMode last{};
-      bool rendered = false;
+      double units = 1000.0;  // the depth stream's unit; colour alone does not care
+      for (auto* s : streams_)
+        if (s->type() == ONI_SENSOR_DEPTH && s->videoMode().pixelFormat == ONI_PIXEL_FORMAT_DEPTH_100_UM) units = 10000.0;
+      bool rendered = false, ended = false;
       for (auto* s : streams_) {
         if (!s->started()) continue;
         const OniVideoMode m = s->videoMode();
-        const size_t n = static_cast<size_t>(m.resolutionX) * m.resolutionY;
-        if (!rendered || m.resolutionX != last.resolutionX || m.resolutionY != last.resolutionY) {
-          depth.resize(n);
-          rgb.resize(n * 3);
-          rgbdvo::fake::FakeScene::instance().render(tick / static_cast<double>(fps), m.resolutionX, m.resolutionY, depth.data(),
-                                                      rgb.data());
-          last = m;
+        if (!rendered || m.resolutionX != view.w || m.resolutionY != view.h) {
+          bool ok = false;
+          try {
+            ok = render(tick, m.resolutionX, m.resolutionY, units, view);
+          } catch (const std::exception& e) {  // never into OpenNI's threads
+            std::fprintf(stderr, "rgbdvo fake driver: rendering tick %llu failed: %s\n", static_cast<unsigned long long>(tick), e.what());
+          }
+          if (!ok) {
+            ended = true;
+            break;
+          }
           rendered = true;
         }
-        s->emit(tick, ts, depth.data(), rgb.data(), m);
+        s->emit(tick, ts, view.depth.data(), view.rgb.data(), m);
+      }
+      if (ended) {  // the scenario is over: like a sensor that stops delivering
+        stall_after_ = static_cast<long>(tick);
+        continue;
       }
       ++tick;
     }
@@ -485,6 +559,13 @@ class FakeDevice : public oni::driver::DeviceBase {
   std::condition_variable cv_;
   bool quit_ = false;
   std::vector<FakeStream*> streams_;
+  std::vector<float> depth_m_;
+  std::string scenario_;
+  uint64_t seed_ = 0;
+  int frames_ = 0;
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+  std::unique_ptr<rgbdvo::synth::Sequence> sequence_;
+#endif
   std::thread thread_;
 };
 
@@ -513,7 +594,25 @@ oni::driver::DeviceBase* FakeDriver::deviceOpen(const char* uri, const char* /*m
     }
     info = found->info;
   }
-  return new FakeDevice(this, info);
+  if (const char* sc = std::getenv("RGBDVO_FAKE_SCENARIO"); sc && *sc) {
+#ifdef RGBDVO_FAKE_HAVE_SYNTH
+    try {
+      rgbdvo::synth::scenarioInfo(sc);
+    } catch (const std::exception& e) {
+      getServices().errorLoggerAppend("rgbdvo fake driver: RGBDVO_FAKE_SCENARIO=%s: %s", sc, e.what());
+      return nullptr;
+    }
+#else
+    getServices().errorLoggerAppend("rgbdvo fake driver: RGBDVO_FAKE_SCENARIO=%s: built without the synthetic bench", sc);
+    return nullptr;
+#endif
+  }
+  try {
+    return new FakeDevice(this, info);
+  } catch (const std::exception& e) {
+    getServices().errorLoggerAppend("rgbdvo fake driver: cannot open '%s': %s", uri, e.what());
+    return nullptr;
+  }
 }
 
 void FakeDriver::deviceClose(oni::driver::DeviceBase* device) { delete device; }

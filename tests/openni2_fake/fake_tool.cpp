@@ -1,16 +1,21 @@
 // rgbdvo_fake_tool: helpers for the OpenNI2 checks (tests only).
 //
-//   rgbdvo_fake_tool oni-to-tum REC.oni OUTDIR [--fake-groundtruth]
+//   rgbdvo_fake_tool oni-to-tum REC.oni OUTDIR [--fake-groundtruth | --scenario NAME [--seed S]]
 //       Plays REC.oni through the openni2 source and writes the same frames as a TUM folder:
 //       rgb/T.png (BGR as read), depth/T.png (the recording's raw unit), rgb.txt, depth.txt,
 //       associations.txt, camera.yaml (the source's intrinsics and depth_scale) and, with
-//       --fake-groundtruth, groundtruth.txt from the synthetic device's trajectory.
+//       --fake-groundtruth, groundtruth.txt from the synthetic device's box-room trajectory, with
+//       --scenario, from the synthetic bench's scenario the device served (RGBDVO_FAKE_SCENARIO).
 //   rgbdvo_fake_tool ate GT.txt EST.txt
 //       Prints "ate_rmse_m X matched N": translation RMSE after SE(3) Umeyama alignment,
 //       poses associated by nearest timestamp within 20 ms (as evo / TUM's associate.py).
 #include "core/trajectory.hpp"
 #include "drivers/openni2/openni2_source.hpp"
 #include "fake_scene.hpp"
+#if __has_include("drivers/synth_scenario.hpp")
+#include "drivers/synth_scenario.hpp"
+#define RGBDVO_FAKE_TOOL_HAVE_SYNTH 1
+#endif
 
 #include <Eigen/Geometry>
 #include <opencv2/imgcodecs.hpp>
@@ -19,6 +24,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <memory>
 #include <iostream>
 #include <string>
 
@@ -33,7 +40,11 @@ std::string stamp(int64_t utime) {
   return buf;
 }
 
-int oniToTum(const std::string& oni, const std::string& out, bool fake_gt) {
+/// Ground truth of tick k of the synthetic device: its box room, or a bench scenario.
+using GtFn = std::function<Eigen::Isometry3d(double tick)>;
+
+int oniToTum(const std::string& oni, const std::string& out, const GtFn& gt_of_tick) {
+  const bool fake_gt = static_cast<bool>(gt_of_tick);
   auto src = makeOpenni2Source(oni + "?speed=0", SourceOptions{});
   fs::create_directories(fs::path(out) / "rgb");
   fs::create_directories(fs::path(out) / "depth");
@@ -56,7 +67,7 @@ int oniToTum(const std::string& oni, const std::string& out, bool fake_gt) {
     if (fake_gt) {
       // The synthetic device stamps tick k with k * 1e6 / 30 us and renders its pose at k / 30 s.
       const double tick = std::round(it.frame.utime * 30.0 / 1e6);
-      gt.push_back({it.frame.utime / 1e6, fake::fakeTrajectory(tick / 30.0)});
+      gt.push_back({it.frame.utime / 1e6, gt_of_tick(tick)});
     }
     ++n;
   }
@@ -94,12 +105,28 @@ int ate(const std::string& gt_path, const std::string& est_path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::string usage = "usage: rgbdvo_fake_tool oni-to-tum REC.oni OUTDIR [--fake-groundtruth] | ate GT.txt EST.txt";
+  const std::string usage =
+      "usage: rgbdvo_fake_tool oni-to-tum REC.oni OUTDIR [--fake-groundtruth | --scenario NAME [--seed S]] | ate GT.txt EST.txt";
   try {
-    const std::string cmd = argc > 1 ? argv[1] : "";
-    if (cmd == "oni-to-tum" && (argc == 4 || (argc == 5 && std::string(argv[4]) == "--fake-groundtruth")))
-      return oniToTum(argv[2], argv[3], argc == 5);
-    if (cmd == "ate" && argc == 4) return ate(argv[2], argv[3]);
+    const std::vector<std::string> a(argv + 1, argv + argc);
+    if (a.size() >= 3 && a[0] == "oni-to-tum") {
+      GtFn gt;
+      if (a.size() == 4 && a[3] == "--fake-groundtruth") {
+        gt = [](double tick) { return fake::fakeTrajectory(tick / 30.0); };
+      } else if ((a.size() == 5 || a.size() == 7) && a[3] == "--scenario" && (a.size() == 5 || a[5] == "--seed")) {
+#ifdef RGBDVO_FAKE_TOOL_HAVE_SYNTH
+        auto sc = std::make_shared<synth::Scenario>(a[4], a.size() == 7 ? std::stoull(a[6]) : 0);
+        gt = [sc](double tick) { return sc->pose(synth::frameTime(static_cast<int>(tick))); };
+#else
+        throw std::runtime_error("--scenario: this build has no synthetic bench");
+#endif
+      } else if (a.size() != 3) {
+        std::cerr << usage << "\n";
+        return 2;
+      }
+      return oniToTum(a[1], a[2], gt);
+    }
+    if (a.size() == 3 && a[0] == "ate") return ate(a[1], a[2]);
     std::cerr << usage << "\n";
     return 2;
   } catch (const std::exception& e) {
