@@ -279,7 +279,9 @@ class Openni2Source : public FrameSource, public openni::OpenNI::DeviceDisconnec
   std::string describe() const override;
   bool isLive() const override { return !spec_.is_file || spec_.speed > 0; }
 
+  /// Called on a driver's thread.
   void onDeviceDisconnected(const openni::DeviceInfo* info) override {
+    std::lock_guard<std::mutex> lock(uri_mu_);
     if (info && !uri_.empty() && uri_ == info->getUri()) unplugged_ = true;
   }
 
@@ -322,6 +324,7 @@ class Openni2Source : public FrameSource, public openni::OpenNI::DeviceDisconnec
   SourceOptions opt_;
   openni::Device device_;
   openni::VideoStream depth_, color_;
+  std::mutex uri_mu_;  // uri_ is read by onDeviceDisconnected on a driver thread
   std::string uri_, name_;
   std::atomic<bool> unplugged_{false};
   bool started_ = false;
@@ -365,7 +368,10 @@ void Openni2Source::openDevice() {
                       "PrimeSense/Asus and 045e:02ae Kinect, see drivers/README_openni2.md)" +
                       (has_freenect ? "" : " and, for a Kinect v1, that libfreenect's OpenNI2 driver libFreenectDriver.so.0 is in that folder"));
   }
-  uri_ = device_.getDeviceInfo().getUri();
+  {
+    std::lock_guard<std::mutex> lock(uri_mu_);
+    uri_ = device_.getDeviceInfo().getUri();
+  }
   name_ = device_.getDeviceInfo().getName();
   if (!device_.hasSensor(openni::SENSOR_DEPTH) || !device_.hasSensor(openni::SENSOR_COLOR)) {
     std::string has = device_.hasSensor(openni::SENSOR_DEPTH) ? "depth" : device_.hasSensor(openni::SENSOR_COLOR) ? "colour" : "neither";
@@ -584,7 +590,12 @@ SourceItem Openni2Source::next() {
   openni::VideoStream* streams[2] = {&depth_, &color_};
   const double fps = std::max(1, color_mode_.getFps());
   const double gap_us = spec_.max_pair_gap_ms > 0 ? spec_.max_pair_gap_ms * 1000.0 : 0.5e6 / fps;
-  auto deadline = Clock::now() + std::chrono::milliseconds(got_frame_ || spec_.is_file ? spec_.timeout_ms : std::max(spec_.timeout_ms, kFirstFrameTimeoutMs));
+  // A recording played slowly may legitimately leave three frame periods between frames.
+  const int file_timeout_ms = spec_.speed > 0 ? std::max(spec_.timeout_ms, static_cast<int>(std::min(3.6e6, 3e3 / (fps * spec_.speed))))
+                                              : spec_.timeout_ms;
+  auto deadline = Clock::now() + std::chrono::milliseconds(spec_.is_file ? file_timeout_ms
+                                                           : got_frame_ ? spec_.timeout_ms
+                                                                        : std::max(spec_.timeout_ms, kFirstFrameTimeoutMs));
   for (;;) {
     if (spec_.is_file && last_depth_index_ >= n_depth_ && last_color_index_ >= n_color_) {
       finished_ = true;
@@ -600,7 +611,7 @@ SourceItem Openni2Source::next() {
         if (spec_.is_file)
           return fail(spec_.text + ": playback stopped at depth frame " + std::to_string(last_depth_index_) + " of " + std::to_string(n_depth_) +
                       " and colour frame " + std::to_string(last_color_index_) + " of " + std::to_string(n_color_) + " (no frame for " +
-                      std::to_string(spec_.timeout_ms) + " ms)");
+                      std::to_string(file_timeout_ms) + " ms)");
         why = spec_.text + ": device '" + uri_ + "' delivered no frame for " + std::to_string(got_frame_ ? spec_.timeout_ms : std::max(spec_.timeout_ms, kFirstFrameTimeoutMs)) +
               " ms (timeout_ms) after " + std::to_string(seq_) + " frames";
       } else {
