@@ -1,5 +1,6 @@
 // LCM in one process: message types, field round trips, every frame of a replay reaching a memq
 // subscriber, the non-blocking publisher queue, log files, and clear errors for bad URLs.
+#ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
 #include "lcm/bus.hpp"
 #include "test_support.hpp"
@@ -327,3 +328,4 @@ TEST_CASE("Malformed or unreachable LCM URLs fail at open with a message saying 
     CHECK(c.out.find("in-process only") != std::string::npos);
   }
 }
+#endif  // RGBDVO_HAVE_LCM

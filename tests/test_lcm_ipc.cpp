@@ -2,6 +2,7 @@
 // loopback multicast route, never the host network), lcm-logger / lcm-logplayer round trips,
 // and the Python example listener decoding what C++ published. Where unshare is unavailable the
 // udpm parts fall back to file:// logs and say so.
+#ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
 #include "test_support.hpp"
 
@@ -237,3 +238,4 @@ TEST_CASE("The Python listener (PyPI lcm + lcm-gen --python types) decodes what 
     CHECK(field(out, "decode_errors") == "0");
   }
 }
+#endif  // RGBDVO_HAVE_LCM

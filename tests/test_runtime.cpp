@@ -136,7 +136,7 @@ TEST_CASE("A live source faster than the VO loses the oldest frames, counts them
   CHECK(rss_max - rss_early < 40 * 1024);
 }
 
-TEST_CASE("Bad frames are counted, reported once each, and skipped; the stream goes on") {
+TEST_CASE("Bad frames are counted, reported once each, and skipped while the stream goes on") {
   FakeSourceOptions o;
   o.frames = 20;
   o.bad = {3, 11};
@@ -197,7 +197,7 @@ TEST_CASE("requestStop finishes the frame in hand, discards the queue, and flush
   CHECK(sink2->flushes == 1);
 }
 
-TEST_CASE("Pending parameters are applied between frames; invalid ones are rejected and counted") {
+TEST_CASE("Pending parameters are applied between frames, and invalid ones are rejected and counted") {
   FakeSourceOptions o;
   o.frames = 30;
   Runtime rt(fake(o), o.camera, VoParams{}, {});
