@@ -371,3 +371,33 @@ TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for ever
     if (!line.empty() && line[0] != '#') ++lines;
   CHECK(lines == processed);
 }
+
+TEST_CASE("rgbdvo run counts and skips a corrupt frame with a warning naming the file, and exits 0") {
+  const auto dir = tempDir("run_badframe");
+  writeSmallTumFolder(dir / "tum", 12);
+  // Corrupt the 6th depth image (sorted by stamp, as listed).
+  std::vector<std::filesystem::path> depths;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "tum" / "depth")) depths.push_back(e.path());
+  std::sort(depths.begin(), depths.end());
+  REQUIRE(depths.size() == 12);
+  std::ofstream(depths[5], std::ios::trunc) << "not a png";
+  const std::string traj = (dir / "traj.txt").string(), stats = (dir / "stats.csv").string();
+  const std::string cmd = binPath("rgbdvo") + " run --source tum:" + (dir / "tum").string() + " --trajectory " + traj +
+                          " --stats " + stats + " --quiet > " + (dir / "out.txt").string() + " 2> " + (dir / "err.txt").string();
+  const int st = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(st));
+  CHECK(WEXITSTATUS(st) == 0);
+  std::ifstream o(dir / "out.txt"), e(dir / "err.txt");
+  const std::string out((std::istreambuf_iterator<char>(o)), std::istreambuf_iterator<char>());
+  const std::string err((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
+  INFO(out << "\n--- stderr:\n" << err);
+  CHECK(out.find("frames:     11 processed of 12 captured") != std::string::npos);
+  CHECK(out.find("1 skipped (bad input)") != std::string::npos);
+  CHECK(err.find("warning: skipped bad frame: ") != std::string::npos);
+  CHECK(err.find(depths[5].filename().string()) != std::string::npos);
+  std::ifstream t(traj);
+  int lines = 0;
+  for (std::string line; std::getline(t, line);)
+    if (!line.empty() && line[0] != '#') ++lines;
+  CHECK(lines == 11);
+}
