@@ -12,6 +12,8 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <iostream>
 
@@ -97,7 +99,14 @@ static int runCommand(const std::vector<std::string>& argv) {
   // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
   std::atomic<bool> stop_flag{false};
   std::atomic<Runtime*> rt_ptr{nullptr};
+  std::atomic<int> n_signals{0};
   SignalStopper stopper([&](int) {
+    // A second signal means the user does not want to wait for the frame in hand: every output
+    // is already flushed line by line, so leaving at once loses nothing written.
+    if (n_signals.fetch_add(1) > 0) {
+      std::fputs("rgbdvo run: second signal: exiting now\n", stderr);
+      std::_Exit(130);
+    }
     stop_flag.store(true);
     if (Runtime* p = rt_ptr.load()) p->requestStop();
   });

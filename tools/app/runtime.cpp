@@ -239,14 +239,13 @@ void Runtime::captureLoop() {
   queue_->pushSentinel(std::move(end));
 }
 
-void Runtime::applyPending(RunSummary& s) {
+void Runtime::applyPending() {
   std::shared_ptr<const VoParams> p;
   {
     std::lock_guard<std::mutex> lk(pending_mu_);
     p = std::move(pending_);
     pending_.reset();
   }
-  ++s.pending_seen;
   if (!p) return;
   try {
     odometry_->setParams(*p);
@@ -274,7 +273,7 @@ void Runtime::voLoop(RunSummary& s) {
   std::mt19937_64 reservoir_rng(0x5eed);
   uint64_t timed = 0;
   for (;;) {
-    applyPending(s);
+    applyPending();
     drainEvents();
     if (stop_.load()) {
       s.stopped = true;

@@ -105,10 +105,10 @@ struct RunSummary {
   std::string failure;                     ///< its message
   bool stopped = false;                    ///< requestStop() ended the run
   double wall_s = 0;                       ///< run() duration, seconds
-  /// Stage times per processed frame (medians are computed by medianStages()).
+  /// Stage times and VO-thread timing per processed frame (at most 20000 kept: beyond that a
+  /// uniform reservoir sample, so a long live run stays flat in memory).
   std::vector<StageTimesMs> stage_times;
   std::vector<VoThreadTiming> vo_timing;
-  uint64_t pending_seen = 0;               ///< times the VO loop looked at the pending slot
 
   /// Median of each stage over the processed frames (all zero when none).
   StageTimesMs medianStages() const;
@@ -153,7 +153,7 @@ class Runtime {
   void captureLoop();
   void voLoop(RunSummary& s);
   void drainEvents();
-  void applyPending(RunSummary& s);
+  void applyPending();
 
   std::unique_ptr<FrameSource> source_;
   CameraIntrinsics camera_;
