@@ -59,6 +59,7 @@ class BatchObjective {
 
 /// A thread-safe scalar objective f(x) (may throw: the candidate then scores +inf and the
 /// message is kept), run over a batch in parallel on a ThreadPool (or inline when pool is null).
+/// evaluate() blocks until the batch is done: do not call it from a task of the same pool.
 class PoolObjective : public BatchObjective {
  public:
   using Fn = std::function<double(const Eigen::VectorXd& x)>;
