@@ -24,11 +24,30 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <csignal>
+#include <execinfo.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 using namespace rgbdvo;
 
 namespace {
+
+// A crash inside OpenNI2 or a driver thread gives Catch2 only "SegFault": print the stack too.
+// Catch2 reports first, restores this handler and re-raises, so both appear.
+void printStackAndDie(int sig) {
+  void* frames[64];
+  const int n = backtrace(frames, 64);
+  const char head[] = "test_openni2: fatal signal, stack:\n";
+  (void)!write(2, head, sizeof(head) - 1);
+  backtrace_symbols_fd(frames, n, 2);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+const bool kStackOnCrash = [] {
+  for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE}) std::signal(sig, printStackAndDie);
+  return true;
+}();
 
 const char* kFakeVars[] = {"RGBDVO_FAKE_DEVICES",        "RGBDVO_FAKE_DISCONNECT_AFTER", "RGBDVO_FAKE_RECONNECT_AFTER_MS",
                            "RGBDVO_FAKE_STALL_AFTER",    "RGBDVO_FAKE_NO_REGISTRATION",  "RGBDVO_FAKE_FPS_SCALE",

@@ -504,6 +504,11 @@ void Openni2Source::closeDevice() {
   }
   if (synced_ && device_.isValid()) device_.setDepthColorSyncEnabled(false);
   synced_ = false;
+  // Debian's .oni player walks its stream list on its own thread without a lock, so destroying
+  // a stream while it runs can crash (seen once in ~20 runs at speed 1). Closing the player first
+  // joins that thread; OpenNI then skips the driver's destroyStream for the streams (the player
+  // keeps their few bytes), which is harmless.
+  if (spec_.is_file && device_.isValid()) device_.close();
   depth_.destroy();
   color_.destroy();
   if (device_.isValid()) device_.close();
