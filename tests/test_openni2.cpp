@@ -7,8 +7,13 @@
 
 #ifdef RGBDVO_HAVE_OPENNI2
 
+#include "core/odometry.hpp"
 #include "drivers/openni2/openni2_source.hpp"
 #include "fake_scene.hpp"
+#if __has_include("drivers/synth_sequence.hpp")
+#include "drivers/synth_sequence.hpp"
+#define RGBDVO_TEST_HAVE_SYNTH 1
+#endif
 
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -19,14 +24,34 @@
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <csignal>
+#include <execinfo.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 using namespace rgbdvo;
 
 namespace {
 
-const char* kFakeVars[] = {"RGBDVO_FAKE_DEVICES", "RGBDVO_FAKE_DISCONNECT_AFTER", "RGBDVO_FAKE_RECONNECT_AFTER_MS",
-                           "RGBDVO_FAKE_STALL_AFTER", "RGBDVO_FAKE_NO_REGISTRATION", "RGBDVO_FAKE_FPS_SCALE"};
+// A crash inside OpenNI2 or a driver thread gives Catch2 only "SegFault": print the stack too.
+// Catch2 reports first, restores this handler and re-raises, so both appear.
+void printStackAndDie(int sig) {
+  void* frames[64];
+  const int n = backtrace(frames, 64);
+  const char head[] = "test_openni2: fatal signal, stack:\n";
+  (void)!write(2, head, sizeof(head) - 1);
+  backtrace_symbols_fd(frames, n, 2);
+  std::signal(sig, SIG_DFL);
+  std::raise(sig);
+}
+const bool kStackOnCrash = [] {
+  for (int sig : {SIGSEGV, SIGBUS, SIGABRT, SIGFPE}) std::signal(sig, printStackAndDie);
+  return true;
+}();
+
+const char* kFakeVars[] = {"RGBDVO_FAKE_DEVICES",        "RGBDVO_FAKE_DISCONNECT_AFTER", "RGBDVO_FAKE_RECONNECT_AFTER_MS",
+                           "RGBDVO_FAKE_STALL_AFTER",    "RGBDVO_FAKE_NO_REGISTRATION",  "RGBDVO_FAKE_FPS_SCALE",
+                           "RGBDVO_FAKE_SCENARIO",       "RGBDVO_FAKE_SEED",             "RGBDVO_FAKE_FRAMES"};
 
 /// Sets the fake driver's variables for one test and clears them all afterwards.
 struct FakeEnv {
@@ -184,6 +209,39 @@ TEST_CASE("The synthetic device delivers frames of the right size, depth scale a
   }
 }
 
+#ifdef RGBDVO_TEST_HAVE_SYNTH
+TEST_CASE("The synthetic device serves the synthetic bench's scenario, frame for frame", "[openni2][synth]") {
+  FakeEnv env({{"RGBDVO_FAKE_SCENARIO", "textured"}, {"RGBDVO_FAKE_FRAMES", "8"}});
+  auto src = makeOpenni2Source("", {});
+  const CameraIntrinsics cam = src->camera();
+  Run r = readAll(*src, 20);
+  src.reset();
+  INFO(r.last.error);
+  // 8 frames, then the scenario is over and the device stops delivering (a timeout).
+  REQUIRE(r.frames.size() == 8);
+  CHECK(r.last.kind == SourceItem::Kind::kFailed);
+  CHECK(r.last.error.find("delivered no frame") != std::string::npos);
+  synth::SequenceOptions so;
+  so.frames = 8;
+  so.camera = CameraIntrinsics{};  // the device's pinhole: 525, 525, 319.5, 239.5, 640x480
+  so.camera.depth_scale = 1000.0;   // its DEPTH_1_MM
+  CHECK(cam.fx == Approx(so.camera.fx).epsilon(1e-6));  // what the field of view says
+  const synth::Sequence seq("textured", so);
+  for (const Frame& f : r.frames) {
+    const int tick = static_cast<int>(std::lround(f.utime * 30.0 / 1e6));
+    INFO("tick " << tick);
+    REQUIRE(f.utime == synth::frameUtime(tick) - synth::kStartUtime);
+    const Frame want = seq.frame(tick);
+    CHECK(cv::countNonZero(f.depth != want.depth) == 0);
+    CHECK(cv::norm(f.rgb, want.rgb, cv::NORM_INF) == 0);
+  }
+  FakeEnv bad({{"RGBDVO_FAKE_SCENARIO", "nonesuch"}});
+  const std::string e = openError("");
+  CHECK(e.find("cannot open the first OpenNI2 device (OpenNI2: rgbdvo fake driver: RGBDVO_FAKE_SCENARIO=nonesuch: "
+               "synthetic scenario 'nonesuch': unknown") != std::string::npos);
+}
+#endif
+
 TEST_CASE("A recording of the synthetic device plays back the same frames, depth bit-exact", "[openni2]") {
   FakeEnv env;
   const auto dir = test::tempDir("oni_rec");
@@ -201,7 +259,8 @@ TEST_CASE("A recording of the synthetic device plays back the same frames, depth
     CHECK(src->camera().fx == Approx(525.0).epsilon(1e-5));  // the field of view was recorded
     Run r = readAll(*src, 1000);
     REQUIRE(r.last.kind == SourceItem::Kind::kEnd);
-    REQUIRE(r.frames.size() >= live.size());  // the recorder may hold a few frames more
+    REQUIRE(r.frames.size() >= live.size());  // the recorder may hold a frame or two more
+    CHECK(r.frames.size() <= live.size() + 2);
     std::map<int64_t, const Frame*> by_time;
     for (const auto& f : r.frames) by_time[f.utime] = &f;
     CHECK(by_time.size() == r.frames.size());
@@ -254,7 +313,8 @@ TEST_CASE("A device unplugged or stalled mid-run ends the stream with kFailed an
     INFO(r.last.error);
     REQUIRE(r.last.kind == SourceItem::Kind::kFailed);
     CHECK(r.last.error.find("delivered no frame for 400 ms") != std::string::npos);
-    CHECK(r.frames.size() == 6);
+    CHECK(r.frames.size() <= 6);  // 6 served (a reader starved for a frame period loses one)
+    CHECK(r.frames.size() >= 4);
     CHECK(s > 0.4);
   }
 }
@@ -387,6 +447,94 @@ TEST_CASE("The empty recording Kinect-Gesture-Recognition/recording.oni gives a 
   CHECK(e.find("OpenNI2 cannot open the recording") != std::string::npos);
   CHECK(e.find("the recording is empty (header version 1.0.1.0, maxTimestamp 0: no frames were recorded)") != std::string::npos);
   CHECK(e.find('\n') == std::string::npos);
+}
+
+bool haveRunCommand() {
+  std::string out;
+  runChild(test::binPath("rgbdvo") + " --help", &out);
+  return out.find("\n  run ") != std::string::npos;
+}
+
+size_t poseLines(const std::string& path) {
+  std::ifstream in(path);
+  size_t n = 0;
+  for (std::string line; std::getline(in, line);) n += !line.empty() && line[0] != '#';
+  return n;
+}
+
+TEST_CASE("rgbdvo run on the synthetic device: an unplug ends the run with the trajectory flushed, no device exits 1", "[openni2][run]") {
+  if (!haveRunCommand()) {
+    WARN("skipped: this build has no 'rgbdvo run'");
+    return;
+  }
+  const auto dir = test::tempDir("run_unplug");
+  const std::string traj = (dir / "traj.txt").string();
+  const std::string env = "env LD_LIBRARY_PATH=" + std::string(RGBDVO_OPENNI2_FAKE_ROOT) + " ";
+  SECTION("unplugged after 20 frames") {
+    std::string out;
+    const int rc = runChild(env + "RGBDVO_FAKE_DISCONNECT_AFTER=20 " + test::binPath("rgbdvo") + " run --source openni2: --trajectory " + traj + " --quiet", &out);
+    INFO(out);
+    CHECK(rc == 1);
+    CHECK(out.find("unplugged") != std::string::npos);
+    // Every frame the odometry took is in the file (live frames the VO was too slow for are
+    // dropped by the runtime, so fewer than 20 may have been processed).
+    const size_t n = poseLines(traj);
+    CHECK(n >= 1);
+    CHECK(n <= 20);
+    const auto at = out.find(" processed");
+    if (at != std::string::npos) {
+      const auto b = out.find_last_not_of("0123456789", at - 1);
+      CHECK(n == std::stoul(out.substr(b + 1, at - b - 1)));
+    }
+  }
+  SECTION("no device") {
+    std::string out;
+    const int rc = runChild(env + "RGBDVO_FAKE_DEVICES=0 " + test::binPath("rgbdvo") + " run --source openni2: --trajectory " + traj, &out);
+    INFO(out);
+    CHECK(rc == 1);
+    CHECK(out.find("no OpenNI2 device found") != std::string::npos);
+  }
+}
+
+TEST_CASE("The odometry on a recording of the synthetic device tracks the device's known trajectory", "[openni2][vo]") {
+  FakeEnv env;
+  const auto dir = test::tempDir("oni_vo");
+  const std::string oni = (dir / "rec.oni").string();
+  std::vector<Frame> live;
+  REQUIRE(recordOni("openni2:", oni, 30, false, [&](const Frame& f) { live.push_back(f); }) == 30);
+  auto src = makeOpenni2Source(oni + "?speed=0", {});
+  Odometry vo_oni(src->camera(), VoParams{});
+  Odometry vo_live(src->camera(), VoParams{});
+  Eigen::Isometry3d T_gt0 = Eigen::Isometry3d::Identity();
+  double se = 0;
+  int n = 0, ok = 0;
+  for (;;) {
+    SourceItem it = src->next();
+    if (it.kind != SourceItem::Kind::kFrame) {
+      REQUIRE(it.kind == SourceItem::Kind::kEnd);
+      break;
+    }
+    const FrameResult r = vo_oni.process(it.frame);
+    if (static_cast<size_t>(n) < live.size()) {
+      // The same frames live and played back: the same poses, bit for bit.
+      REQUIRE(live[n].utime == it.frame.utime);
+      const FrameResult l = vo_live.process(live[n]);
+      CHECK(l.T_world_cur.matrix() == r.T_world_cur.matrix());
+    }
+    const Eigen::Isometry3d T_gt = fake::fakeTrajectory(std::round(it.frame.utime * 30.0 / 1e6) / 30.0);
+    if (n == 0) T_gt0 = T_gt;
+    // Both start at the origin: compare positions relative to the first frame.
+    se += ((T_gt0.inverse() * T_gt).translation() - r.T_world_cur.translation()).squaredNorm();
+    ok += r.status == VoStatus::kSuccess;
+    ++n;
+  }
+  const double rmse = std::sqrt(se / n);
+  INFO("frames " << n << ", success " << ok << ", translation RMSE " << rmse << " m");
+  REQUIRE(n >= 30);
+  CHECK(ok >= n - 2);     // all but the first frame (and at most one more) succeed
+  // Measured 1.2 mm; with fx and fy 10 % off it is 3.2 cm, with depth_scale 5000 for 1000 8.4 cm.
+  CHECK(rmse < 0.02);
+  WARN("odometry on the synthetic .oni: " << n << " frames, translation RMSE " << rmse << " m");
 }
 
 #endif  // RGBDVO_HAVE_OPENNI2

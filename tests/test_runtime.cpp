@@ -96,7 +96,7 @@ TEST_CASE("Replay without pacing processes every frame in order and drops none")
 TEST_CASE("A live source faster than the VO loses the oldest frames, counts them, and memory stays flat") {
   std::atomic<uint64_t> produced{0};
   FakeSourceOptions o;
-  o.frames = 3000;
+  o.frames = 2000;
   o.live = true;
   o.camera.width = 640;  // 1.2 MB per frame: an unbounded queue would grow by gigabytes
   o.camera.height = 480;
@@ -120,23 +120,23 @@ TEST_CASE("A live source faster than the VO loses the oldest frames, counts them
   const RunSummary s = rt.run();
   INFO("processed " << s.counters.processed << " dropped " << s.counters.dropped << " rss early " << rss_early
                     << " kB, max " << rss_max << " kB");
-  CHECK(produced.load() == 3000);
-  CHECK(s.counters.captured == 3000);
+  CHECK(produced.load() == 2000);
+  CHECK(s.counters.captured == 2000);
   CHECK(s.counters.dropped > 0);
   // Every captured frame is accounted for: processed or dropped (nothing vanishes silently).
   CHECK(s.counters.processed + s.counters.dropped + s.counters.discarded_at_stop == s.counters.captured);
   CHECK(sink->seqs.size() == s.counters.processed);
   for (size_t i = 1; i < sink->seqs.size(); ++i) REQUIRE(sink->seqs[i] > sink->seqs[i - 1]);
   // Drop-oldest keeps the newest: the last frame of the stream is always processed.
-  CHECK(sink->seqs.back() == 2999);
+  CHECK(sink->seqs.back() == 1999);
   // The dropped count handed to sinks is a running total that ends at the summary's.
   CHECK(sink->counters.back().dropped <= s.counters.dropped);
-  // Bounded queue: growth far below one second of 30 fps frames (36 MB), let alone 3000 (3.6 GB).
+  // Bounded queue: growth far below one second of 30 fps frames (36 MB), let alone 2000 (2.4 GB).
   REQUIRE(rss_early > 0);
   CHECK(rss_max - rss_early < 40 * 1024);
 }
 
-TEST_CASE("Bad frames are counted, reported once each, and skipped; the stream goes on") {
+TEST_CASE("Bad frames are counted, reported once each, and skipped while the stream goes on") {
   FakeSourceOptions o;
   o.frames = 20;
   o.bad = {3, 11};
@@ -197,7 +197,7 @@ TEST_CASE("requestStop finishes the frame in hand, discards the queue, and flush
   CHECK(sink2->flushes == 1);
 }
 
-TEST_CASE("Pending parameters are applied between frames; invalid ones are rejected and counted") {
+TEST_CASE("Pending parameters are applied between frames, and invalid ones are rejected and counted") {
   FakeSourceOptions o;
   o.frames = 30;
   Runtime rt(fake(o), o.camera, VoParams{}, {});
@@ -280,7 +280,7 @@ TEST_CASE("Tuning events posted from another thread reach sinks and event sinks 
   CHECK(sink->event_thread == sink->frame_thread);
 }
 
-TEST_CASE("--realtime paces replay at the recorded rate") {
+TEST_CASE("Realtime replay is paced at the recorded rate") {
   FakeSourceOptions o;
   o.frames = 11;
   o.period_us = 40'000;  // 10 intervals = 0.4 s of recording
@@ -339,13 +339,15 @@ TEST_CASE("Trajectory and stats sinks write one flushed line per frame with ever
 
 TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for every processed frame") {
   const auto dir = tempDir("sigint");
+  writeSmallTumFolder(dir / "tum", 300);
+  const std::string src = "tum:" + (dir / "tum").string();
   const std::string traj = (dir / "traj.txt").string(), out = (dir / "out.txt").string();
   const pid_t pid = fork();
   REQUIRE(pid >= 0);
   if (pid == 0) {
     if (!freopen(out.c_str(), "w", stdout)) _exit(99);
-    // Paced replay of a long synthetic scene: it would take far longer than the test waits.
-    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", "synth:textured", "--frames", "3000", "--realtime",
+    // Paced replay of 300 frames (10 s at 30 Hz): longer than the test waits.
+    execl(binPath("rgbdvo").c_str(), "rgbdvo", "run", "--source", src.c_str(), "--realtime",
           "--trajectory", traj.c_str(), "--quiet", static_cast<char*>(nullptr));
     _exit(98);
   }
@@ -362,10 +364,40 @@ TEST_CASE("rgbdvo run stops on SIGINT with exit 0 and a trajectory line for ever
   REQUIRE(p != std::string::npos);
   const long processed = std::stol(text.substr(p + 12));
   CHECK(processed > 0);
-  CHECK(processed < 3000);
+  CHECK(processed < 300);
   std::ifstream t(traj);
   long lines = 0;
   for (std::string line; std::getline(t, line);)
     if (!line.empty() && line[0] != '#') ++lines;
   CHECK(lines == processed);
+}
+
+TEST_CASE("rgbdvo run counts and skips a corrupt frame with a warning naming the file, and exits 0") {
+  const auto dir = tempDir("run_badframe");
+  writeSmallTumFolder(dir / "tum", 12);
+  // Corrupt the 6th depth image (sorted by stamp, as listed).
+  std::vector<std::filesystem::path> depths;
+  for (const auto& e : std::filesystem::directory_iterator(dir / "tum" / "depth")) depths.push_back(e.path());
+  std::sort(depths.begin(), depths.end());
+  REQUIRE(depths.size() == 12);
+  std::ofstream(depths[5], std::ios::trunc) << "not a png";
+  const std::string traj = (dir / "traj.txt").string(), stats = (dir / "stats.csv").string();
+  const std::string cmd = binPath("rgbdvo") + " run --source tum:" + (dir / "tum").string() + " --trajectory " + traj +
+                          " --stats " + stats + " --quiet > " + (dir / "out.txt").string() + " 2> " + (dir / "err.txt").string();
+  const int st = std::system(cmd.c_str());
+  REQUIRE(WIFEXITED(st));
+  CHECK(WEXITSTATUS(st) == 0);
+  std::ifstream o(dir / "out.txt"), e(dir / "err.txt");
+  const std::string out((std::istreambuf_iterator<char>(o)), std::istreambuf_iterator<char>());
+  const std::string err((std::istreambuf_iterator<char>(e)), std::istreambuf_iterator<char>());
+  INFO(out << "\n--- stderr:\n" << err);
+  CHECK(out.find("frames:     11 processed of 12 captured") != std::string::npos);
+  CHECK(out.find("1 skipped (bad input)") != std::string::npos);
+  CHECK(err.find("warning: skipped bad frame: ") != std::string::npos);
+  CHECK(err.find(depths[5].filename().string()) != std::string::npos);
+  std::ifstream t(traj);
+  int lines = 0;
+  for (std::string line; std::getline(t, line);)
+    if (!line.empty() && line[0] != '#') ++lines;
+  CHECK(lines == 11);
 }

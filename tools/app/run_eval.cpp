@@ -3,15 +3,18 @@
 #include <filesystem>
 #include <iomanip>
 
-#if __has_include("core/metrics.hpp")
 #include "core/metrics.hpp"
-#define RGBDVO_HAVE_METRICS 1
-#endif
+#include "drivers/synth_source.hpp"
 
 namespace rgbdvo {
 
-GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource&) {
+GroundTruth sourceGroundTruth(const std::string& spec, const FrameSource&, int frames, uint64_t seed) {
   GroundTruth gt;
+  if (spec.rfind("synth:", 0) == 0) {
+    gt.traj = synthGroundTruth(spec.substr(6), frames, seed);
+    gt.origin = spec + " (by construction)";
+    return gt;
+  }
   if (spec.rfind("tum:", 0) == 0) {
     const std::filesystem::path p = std::filesystem::path(spec.substr(4)) / "groundtruth.txt";
     if (std::filesystem::exists(p)) {
@@ -27,12 +30,22 @@ void printAccuracy(std::ostream& os, const Trajectory& est, const GroundTruth& g
     os << "accuracy:   no ground truth (give --gt GT.txt)\n";
     return;
   }
-#ifdef RGBDVO_HAVE_METRICS
-  os << "accuracy:   (metrics call to be wired)\n";
-#else
-  os << "accuracy:   not computed: this build has no core/metrics.hpp yet (" << est.size() << " poses, "
-     << gt.traj.size() << " ground-truth poses from " << gt.origin << ")\n";
-#endif
+  try {
+    const AteResult ate = computeAte(gt.traj, est);
+    os << std::fixed << std::setprecision(4) << "accuracy:   ATE rmse " << ate.rmse_m << " m (max " << ate.max_m
+       << " m) over " << ate.matched << " poses";
+    try {
+      const RpeResult rpe = computeRpeSeconds(gt.traj, est, 1.0);
+      os << "; RPE over 1 s: " << rpe.trans_rmse_m << " m, " << std::setprecision(3) << rpe.rot_rmse_deg << " deg over "
+         << rpe.pairs << " pairs";
+    } catch (const std::exception& e) {
+      os << "; RPE over 1 s: none (" << e.what() << ")";
+    }
+    os << " (vs " << gt.origin << ")\n";
+    os.unsetf(std::ios::floatfield);
+  } catch (const std::exception& e) {
+    os << "accuracy:   none: " << e.what() << "\n";
+  }
 }
 
 }  // namespace rgbdvo
