@@ -70,18 +70,18 @@ struct HandHeld {
   }
 };
 
-// Hand-held in front of the desk in the south-east corner, like TUM fr1/xyz: about 0.8-1.8 m
+// Hand-held in front of the desk in the south-east corner, like TUM fr1/xyz: about 0.7-1.7 m
 // from the desk, the things on it and the wall behind, mostly translating (about 0.2 m/s) with
 // moderate rotation (about 10-15 deg/s).
 HandHeld deskHandHeld(cv::RNG& rng) {
   HandHeld h;
-  h.centre = Eigen::Vector3d(4.0, 1.55, 1.25);
+  h.centre = Eigen::Vector3d(4.0, 1.45, 1.2);
   h.x = sines(rng, {{0.30, 7.7}, {0.03, 2.3}});
   h.y = sines(rng, {{0.12, 6.1}, {0.02, 1.9}});
   h.z = sines(rng, {{0.10, 5.3}, {0.015, 1.7}});
   h.yaw0 = -90 * kDeg + rng.uniform(-8.0, 8.0) * kDeg;
-  h.pitch0 = -25 * kDeg;
-  h.yaw = sines(rng, {{18 * kDeg, 8.3}, {2.5 * kDeg, 1.9}});
+  h.pitch0 = -27 * kDeg;
+  h.yaw = sines(rng, {{15 * kDeg, 8.3}, {2.5 * kDeg, 1.9}});
   h.pitch = sines(rng, {{6 * kDeg, 4.7}, {1.0 * kDeg, 1.3}});
   h.roll = sines(rng, {{4 * kDeg, 5.9}, {0.7 * kDeg, 1.1}});
   return h;
