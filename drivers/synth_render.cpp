@@ -410,22 +410,59 @@ cv::Mat simulateColour(const cv::Mat& radiance, double gain, const ColourModel& 
   return out;
 }
 
-cv::Mat rotationalBlur(const cv::Mat& radiance, const CameraIntrinsics& cam, const std::vector<Eigen::Matrix3d>& R_mid_sub) {
-  if (R_mid_sub.empty()) return radiance.clone();
+cv::Mat rotationalBlur(const cv::Mat& radiance, const CameraIntrinsics& cam, const Eigen::Matrix3d& R_mid_start, const Eigen::Matrix3d& R_mid_end, int samples,
+                       int threads) {
+  if (samples < 2) return radiance.clone();
   Eigen::Matrix3d K;
   K << cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1;
   const Eigen::Matrix3d Kinv = K.inverse();
-  cv::Mat acc(radiance.size(), CV_32FC3, cv::Scalar(0, 0, 0)), warped;
-  for (const Eigen::Matrix3d& R : R_mid_sub) {
-    // Pixel x_k of sample k sees the direction R_mid_k K^-1 x_k of the mid-exposure camera.
-    const Eigen::Matrix3d M = K * R * Kinv;
-    cv::Matx33d Mcv;
-    for (int i = 0; i < 3; ++i)
-      for (int j = 0; j < 3; ++j) Mcv(i, j) = M(i, j);
-    cv::warpPerspective(radiance, warped, Mcv, radiance.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP, cv::BORDER_REPLICATE);
-    acc += warped;
-  }
-  return acc / static_cast<double>(R_mid_sub.size());
+  // Pixel x seen at the start of the exposure shows what the mid-exposure image has at
+  // K R_mid_start K^-1 x (likewise at the end).
+  const Eigen::Matrix3f Ha = (K * R_mid_start * Kinv).cast<float>(), Hb = (K * R_mid_end * Kinv).cast<float>();
+  const int W = radiance.cols, H = radiance.rows;
+  cv::Mat out(H, W, CV_32FC3);
+  const float inv_n = 1.0f / samples;
+  // The image motion varies slowly across the image: take it constant over 8 x 8 tiles (at the
+  // tile centre), so each sample has the same bilinear weights for all pixels of the tile. The
+  // error is below 0.1 px for a 1 deg roll during the exposure.
+  constexpr int kT = 8;
+  parallelRows((H + kT - 1) / kT, threads, [&](int ty0, int ty1) {
+    std::vector<int> ox(samples), oy(samples);
+    std::vector<float> w00(samples), w10(samples), w01(samples), w11(samples);
+    for (int ty = ty0; ty < ty1; ++ty) {
+      const int v0 = ty * kT, v1 = std::min(H, v0 + kT);
+      for (int u0 = 0; u0 < W; u0 += kT) {
+        const int u1 = std::min(W, u0 + kT);
+        const Eigen::Vector3f c(0.5f * (u0 + u1 - 1), 0.5f * (v0 + v1 - 1), 1.0f);
+        const Eigen::Vector3f a = Ha * c, b = Hb * c;
+        const float dax = a.x() / a.z() - c.x(), day = a.y() / a.z() - c.y(), dbx = b.x() / b.z() - c.x(), dby = b.y() / b.z() - c.y();
+        bool inside = true;
+        for (int k = 0; k < samples; ++k) {
+          const float f = static_cast<float>(k) / (samples - 1);
+          const float dx = dax + f * (dbx - dax), dy = day + f * (dby - day);
+          ox[k] = static_cast<int>(std::floor(dx)), oy[k] = static_cast<int>(std::floor(dy));
+          const float fx = dx - ox[k], fy = dy - oy[k];
+          w00[k] = (1 - fx) * (1 - fy), w10[k] = fx * (1 - fy), w01[k] = (1 - fx) * fy, w11[k] = fx * fy;
+          inside = inside && u0 + ox[k] >= 0 && u1 + ox[k] < W && v0 + oy[k] >= 0 && v1 + oy[k] < H;
+        }
+        for (int v = v0; v < v1; ++v) {
+          float* o = out.ptr<float>(v);
+          for (int u = u0; u < u1; ++u) {
+            float acc[3] = {0, 0, 0};
+            for (int k = 0; k < samples; ++k) {
+              int x = u + ox[k], y = v + oy[k];
+              if (!inside) x = std::min(std::max(x, 0), W - 2), y = std::min(std::max(y, 0), H - 2);
+              const float* r0 = radiance.ptr<float>(y) + 3 * x;
+              const float* r1 = radiance.ptr<float>(y + 1) + 3 * x;
+              for (int ch = 0; ch < 3; ++ch) acc[ch] += w00[k] * r0[ch] + w10[k] * r0[3 + ch] + w01[k] * r1[ch] + w11[k] * r1[3 + ch];
+            }
+            o[3 * u] = acc[0] * inv_n, o[3 * u + 1] = acc[1] * inv_n, o[3 * u + 2] = acc[2] * inv_n;
+          }
+        }
+      }
+    }
+  });
+  return out;
 }
 
 }  // namespace rgbdvo::synth

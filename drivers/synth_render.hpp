@@ -93,11 +93,14 @@ cv::Mat simulateDepth(const RenderedView& v, const CameraIntrinsics& cam, const 
 /// Simulates the colour sensor: `gain` scales the radiance (exposure); returns CV_8UC3 BGR.
 cv::Mat simulateColour(const cv::Mat& radiance, double gain, const ColourModel& m, uint64_t seed, uint64_t frame, int threads = 1);
 
-/// Rotational motion blur: averages `samples` copies of `radiance` warped by the camera rotation
-/// R_mid_k between the middle of the exposure and sample k (rotation only; the parallax of the
-/// translation during the exposure is neglected). `R_mid_sub[k]` maps directions of the camera
-/// at sample k into the camera at mid-exposure.
-cv::Mat rotationalBlur(const cv::Mat& radiance, const CameraIntrinsics& cam, const std::vector<Eigen::Matrix3d>& R_mid_sub);
+/// Rotational motion blur: every pixel averages `samples` bilinear samples of `radiance` along
+/// the straight image path between where its ray pointed at the start and at the end of the
+/// exposure. `R_mid_start` / `R_mid_end` map directions of the camera at the start / end of the
+/// exposure into the camera at mid-exposure (the rendered one). Rotation only: the parallax of
+/// the translation during the exposure is neglected; the arc is taken as a straight segment and
+/// the image motion as constant over 8 x 8 pixel tiles.
+cv::Mat rotationalBlur(const cv::Mat& radiance, const CameraIntrinsics& cam, const Eigen::Matrix3d& R_mid_start, const Eigen::Matrix3d& R_mid_end, int samples,
+                       int threads = 1);
 
 /// Runs fn(row_begin, row_end) over [0, rows) in blocks of 8 rows shared out among `threads`
 /// threads (the calling thread is one of them). fn must not depend on which thread runs it.

@@ -76,20 +76,13 @@ Frame Sequence::frame(int i) const {
   const double t = frameTime(i);
   cv::Mat radiance = view.radiance;
   if (blur_ms_ > 0) {
-    // Rotational blur over [t - T/2, t + T/2]; one sample per ~1.5 px of image motion.
+    // Rotational blur over [t - T/2, t + T/2]: one sample per ~1.5 px of image motion, at most 12.
     const double half = 0.5 * blur_ms_ * 1e-3;
     const Eigen::Matrix3d R_mid = pose(i).linear();
     const Eigen::Matrix3d R_a = scenario_.pose(std::max(0.0, t - half)).linear(), R_b = scenario_.pose(t + half).linear();
     const double angle = Eigen::AngleAxisd(R_a.transpose() * R_b).angle();
-    const int n = std::min(9, static_cast<int>(std::ceil(angle * camera().fx / 1.5)));
-    if (n >= 2) {
-      std::vector<Eigen::Matrix3d> R_mid_sub;
-      for (int k = 0; k < n; ++k) {
-        const double tk = std::max(0.0, t - half + 2 * half * k / (n - 1));
-        R_mid_sub.push_back(R_mid.transpose() * scenario_.pose(tk).linear());
-      }
-      radiance = rotationalBlur(view.radiance, camera(), R_mid_sub);
-    }
+    const int n = std::min(12, static_cast<int>(std::ceil(angle * camera().fx / 1.5)) + 1);
+    if (n >= 3) radiance = rotationalBlur(view.radiance, camera(), R_mid.transpose() * R_a, R_mid.transpose() * R_b, n, threads_);
   }
   ColourModel cm = opt_.colour;
   cm.enabled = cm.enabled && opt_.noise;

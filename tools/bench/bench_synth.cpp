@@ -1,7 +1,7 @@
 // bench_synth: speed of the synthetic renderer (whole frames: render + sensor model) with 1 and
 // 2 threads, and AKAZE keypoint counts per frame on synthetic vs real TUM frames.
 //
-//   build/bin/bench_synth [--scenario textured] [--frames 60] [--reps 5]        speed
+//   build/bin/bench_synth [--scenario textured] [--frames 60] [--first 0] [--reps 5]   speed
 //   build/bin/bench_synth --motion                                              scenario speeds
 //   build/bin/bench_synth --vo [--scenario low-texture] [--params op2] [--per-frame]  VO survivors, ATE
 //   build/bin/bench_synth --keypoints [--scenario textured] [--step 10]
@@ -200,14 +200,15 @@ int runSpeed(const cli::Args& a) {
   const std::string scenario = a.get("scenario", "textured");
   const int frames = static_cast<int>(a.getInt("frames", 60));
   const int reps = static_cast<int>(a.getInt("reps", 5));
-  std::printf("synthetic renderer speed: scenario %s, %d frames of 640x480 per repetition, %d repetitions, hardware threads %u\n", scenario.c_str(), frames, reps,
-              std::thread::hardware_concurrency());
+  const int first = static_cast<int>(a.getInt("first", 0));
+  std::printf("synthetic renderer speed: scenario %s, frames %d-%d of 640x480 per repetition, %d repetitions, hardware threads %u\n", scenario.c_str(), first, first + frames - 1,
+              reps, std::thread::hardware_concurrency());
   std::vector<int> thread_counts{1, 2};
   std::vector<std::unique_ptr<synth::Sequence>> seqs;
   for (int t : thread_counts) {
     synth::SequenceOptions o;
     o.threads = t;
-    o.frames = std::max(frames, 1);
+    o.frames = first + std::max(frames, 1);
     if (a.has("blur-ms")) o.motion_blur_ms = a.getDouble("blur-ms", 0);
     const auto t0 = Clock::now();
     seqs.push_back(std::make_unique<synth::Sequence>(scenario, o));
@@ -220,13 +221,13 @@ int runSpeed(const cli::Args& a) {
       const auto t0 = Clock::now();
       const double c0 = cpuSeconds();
       size_t bytes = 0;
-      for (int i = 0; i < seqs[k]->size(); ++i) bytes += seqs[k]->frame(i).rgb.total();
-      fps[k].push_back(seqs[k]->size() / seconds(t0, Clock::now()));
-      cpu_ms[k].push_back(1e3 * (cpuSeconds() - c0) / seqs[k]->size());
+      for (int i = first; i < seqs[k]->size(); ++i) bytes += seqs[k]->frame(i).rgb.total();
+      fps[k].push_back(frames / seconds(t0, Clock::now()));
+      cpu_ms[k].push_back(1e3 * (cpuSeconds() - c0) / frames);
       synth::RenderedView v;
       const auto t1 = Clock::now();
-      for (int i = 0; i < seqs[k]->size(); ++i) seqs[k]->renderClean(i, v);
-      render_fps[k].push_back(seqs[k]->size() / seconds(t1, Clock::now()));
+      for (int i = first; i < seqs[k]->size(); ++i) seqs[k]->renderClean(i, v);
+      render_fps[k].push_back(frames / seconds(t1, Clock::now()));
       (void)bytes;
     }
   }
