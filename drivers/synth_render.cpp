@@ -19,9 +19,6 @@ uint64_t mix64(uint64_t x) {
 
 namespace {
 
-// Uniform in [0, 1) from the top 24 bits.
-inline float unit(uint64_t h) { return static_cast<float>(h >> 40) * (1.0f / 16777216.0f); }
-
 // Standard normal by table lookup: 4096 quantiles Phi^-1((i + 0.5) / 4096), rescaled to unit
 // variance (tails end at about +-3.5 sigma). A 12-bit slice of a hash selects one.
 struct NormalTable {

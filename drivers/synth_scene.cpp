@@ -434,7 +434,6 @@ void poster(cv::Mat& img, cv::RNG& rng, double texel, double x, double y, double
 void posters(cv::Mat& img, cv::RNG& rng, double texel, double coverage, const std::vector<cv::Rect2d>& keep_out, double min_m, double max_m) {
   const double W = img.cols * texel, H = img.rows * texel;
   std::vector<cv::Rect2d> placed = keep_out;
-  const size_t n_keep = placed.size();
   double covered = 0;
   for (int attempt = 0; attempt < 400 && covered < coverage * W * H; ++attempt) {
     const double w = std::min(rng.uniform(min_m, max_m), W - 0.1), h = std::min(rng.uniform(min_m, max_m), H - 0.1);
@@ -448,7 +447,6 @@ void posters(cv::Mat& img, cv::RNG& rng, double texel, double coverage, const st
     placed.push_back(r);
     covered += r.area();
   }
-  (void)n_keep;
 }
 
 void clutter(cv::Mat& img, cv::RNG& rng, double texel, double per_m2, double size_min, double size_max) {

@@ -384,7 +384,7 @@ TEST_CASE("low-texture: the designated segment faces bare walls and has few keyp
   CHECK(synthHardSegment("lighting").size() == 100);
 }
 
-TEST_CASE("Trajectories move at TUM-like speeds; the robot's is planar", "[synth]") {
+TEST_CASE("Trajectories move at TUM-like speeds and the robot's is planar", "[synth]") {
   auto speeds = [](const Trajectory& gt) {
     double v = 0, w = 0;
     for (size_t i = 1; i < gt.size(); ++i) {
