@@ -182,7 +182,14 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "online_tuner.cooldown_s") rc.online_cooldown_s = num(0, 3600);
         else if (full == "online_tuner.threads") rc.online_threads = static_cast<int>(num(1, 64));
         else if (full == "online_tuner.particles") rc.online_particles = static_cast<int>(num(1, 1000));
-        else if (full == "online_tuner.iterations") rc.online_iterations = static_cast<int>(num(1, 1000));
+        else if (full == "online_tuner.iterations") rc.online_iterations = static_cast<int>(num(0, 1000));
+        else if (full == "online_tuner.tau_lo") rc.online_tau_lo = num(1e-5, 0.01);
+        else if (full == "online_tuner.tau_hi") rc.online_tau_hi = num(1e-5, 0.01);
+        else if (full == "online_tuner.knob") rc.online_knob = v2.as<std::string>();
+        else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
+        else if (full == "online_tuner.fitness") rc.online_fitness = v2.as<std::string>();
+        else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);
+        else if (full == "online_tuner.nice") rc.online_nice = static_cast<int>(num(-20, 19));
         else throw ConfigError(where(path, kv2.first) + ": unknown key '" + full + "'");
       }
     } else {

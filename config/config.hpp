@@ -51,6 +51,13 @@ struct RunConfig {
   int online_threads = 1;              ///< tuner worker threads
   int online_particles = 12;
   int online_iterations = 5;
+  double online_tau_lo = 3e-4;         ///< tau_A search box; tau_lo is also the live detection floor
+  double online_tau_hi = 4e-3;
+  std::string online_knob = "none";    ///< second AKAZE knob: none | sublevels | diffusivity | octaves
+  bool online_tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
+  std::string online_fitness = "self"; ///< self (self-supervised) | rpe (needs ground truth)
+  double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
+  int online_nice = 5;                 ///< niceness of the tuner threads (Linux)
 };
 
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.

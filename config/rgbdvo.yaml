@@ -20,4 +20,11 @@ online_tuner:
   cooldown_s: 2.0               # no new job until this long after the last one ended
   threads: 1                    # tuner workers (on a 2-core robot the VO keeps one core)
   particles: 12
-  iterations: 5
+  iterations: 5                 # PSO iterations after the initial swarm
+  tau_lo: 0.0003                # tau_A search box; tau_lo is also the live VO's detection floor
+  tau_hi: 0.004
+  knob: none                    # second AKAZE knob: none | sublevels | diffusivity | octaves (re-detects)
+  tune_ransac: false            # also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
+  fitness: self                 # self (self-supervised) | rpe (window RPE; needs ground truth)
+  target_survivors: 250         # survivors a frame should keep (the fitness' shortfall term)
+  nice: 5                       # niceness of the tuner threads (Linux; the VO thread wins a shared core)

@@ -2,6 +2,7 @@
 #include "config/config.hpp"
 #include "drivers/frame_source.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/online_hook.hpp"
 #include "tools/app/report.hpp"
 #include "tools/app/run_eval.hpp"
 #include "tools/app/runtime.hpp"
@@ -41,6 +42,12 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
   --seed S             RANSAC seed (and synthetic sources' seed)
   --frames N           stop after N frames
   --gt GT.txt          ground truth (TUM format) for ATE/RPE
+  --online             on-line tuning (tuner/README_online.md): when fewer than
+                       online_tuner.trigger_survivors keypoints survive RANSAC, tune tau_A on
+                       the last frames within online_tuner.budget_ms and swap the result in
+                       between frames; with --stats OUT.csv, OUT.params.csv maps every
+                       params_version to its parameters
+  --online-fitness F   self (default: no ground truth needed) | rpe (window RPE vs --gt)
   --quiet              no progress line
 Exit codes: 0 done (also after SIGINT/SIGTERM: the frame in hand is finished and every output
 flushed), 2 usage error, 1 runtime error (unreadable input, source failure, LCM unreachable).
@@ -55,8 +62,9 @@ static int runCommand(const std::vector<std::string>& argv) {
     std::cout << kHelp;
     return 0;
   }
-  cli::Args a(argv, {"realtime", "quiet"},
-              {"source", "config", "params", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue"});
+  cli::Args a(argv, {"realtime", "quiet", "online"},
+              {"source", "config", "params", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue",
+               "online-fitness"});
   if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
 
   RunConfig cfg;
@@ -122,10 +130,33 @@ static int runCommand(const std::vector<std::string>& argv) {
   // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
   GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source);
 
-  Runtime rt(std::move(source), camera, params, ro);
+  const bool online = a.flag("online") || cfg.online_enabled;
+  if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
+  OnlineTunerOptions online_opt;
+  if (online) {
+    try {
+      online_opt = onlineOptions(cfg, gt.traj);
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(e.what());
+    }
+    if (std::string e = online_opt.validate(); !e.empty()) throw cli::UsageError("online_tuner: " + e);
+  }
+  // With the tuner on, the live VO detects down to the bottom of its tau box (and selects by
+  // response), so that a job never detects a window frame again.
+  Runtime rt(std::move(source), camera, online ? withDetectionFloor(params, online_opt) : params, ro);
+  std::shared_ptr<OnlineTuner> tuner;
+  if (online) tuner = attachOnlineTuner(rt, params, online_opt);
   auto collector = std::make_shared<TrajectoryCollector>();
   rt.addSink(std::make_shared<TrajectorySink>(traj_path));
   if (a.has("stats")) rt.addSink(std::make_shared<StatsCsvSink>(a.get("stats")));
+  std::string params_log;
+  if (tuner && a.has("stats")) {
+    params_log = a.get("stats");
+    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
+    params_log += ".params.csv";
+    OnlineTuner* t = tuner.get();
+    rt.addSink(std::make_shared<ParamsVersionSink>(params_log, [t](int v) { return t->paramsForVersion(v); }));
+  }
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) rt.addSink(std::make_shared<LcmSink>(publisher));
 #endif
@@ -150,6 +181,11 @@ static int runCommand(const std::vector<std::string>& argv) {
               << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
   }
 #endif
+  if (tuner) {
+    tuner->shutdown();
+    printOnlineSummary(std::cout, *tuner);
+    if (!params_log.empty()) std::cout << "params log: " << params_log << "\n";
+  }
   std::cout << "trajectory: " << traj_path << " (" << collector->trajectory().size() << " poses)\n";
   printAccuracy(std::cout, collector->trajectory(), gt);
   if (s.failed) throw std::runtime_error(s.failure);

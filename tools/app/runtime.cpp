@@ -162,6 +162,9 @@ void Runtime::addSink(std::shared_ptr<Sink> sink) {
 void Runtime::addFrameHook(FrameHook hook) {
   if (hook) hooks_.push_back(std::move(hook));
 }
+void Runtime::addStopHook(std::function<void()> hook) {
+  if (hook) stop_hooks_.push_back(std::move(hook));
+}
 void Runtime::addTuningEventSink(std::shared_ptr<TuningEventSink> sink) {
   if (sink) event_sinks_.push_back(std::move(sink));
 }
@@ -331,6 +334,7 @@ void Runtime::voLoop(RunSummary& s) {
   counters_.discarded_at_stop += queue_->clear();
   counters_.captured = captured_.load();
   counters_.dropped = queue_->dropped.load();
+  for (auto& hook : stop_hooks_) hook();
   // Last chance for events posted while we were finishing (e.g. a tuner's ABORTED on shutdown).
   drainEvents();
 }

@@ -127,6 +127,10 @@ class Runtime {
   void addSink(std::shared_ptr<Sink> sink);
   void addFrameHook(FrameHook hook);
   void addTuningEventSink(std::shared_ptr<TuningEventSink> sink);
+  /// Called on the VO thread once its loop ends (end of stream, stop, source failure), before
+  /// the last tuning events are delivered: the on-line tuner stops its job there, so that its
+  /// ABORTED event still reaches the sinks.
+  void addStopHook(std::function<void()> hook);
 
   /// Runs to the end of the stream, a failure or a stop. Call once.
   RunSummary run();
@@ -162,6 +166,7 @@ class Runtime {
   std::unique_ptr<Queue> queue_;
   std::vector<std::shared_ptr<Sink>> sinks_;
   std::vector<FrameHook> hooks_;
+  std::vector<std::function<void()>> stop_hooks_;
   std::vector<std::shared_ptr<TuningEventSink>> event_sinks_;
   std::atomic<bool> stop_{false};
   std::atomic<uint64_t> captured_{0};

@@ -1,0 +1,108 @@
+#include "tools/app/online_hook.hpp"
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <sstream>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+std::shared_ptr<OnlineTuner> attachOnlineTuner(Runtime& rt, const VoParams& offline_best, const OnlineTunerOptions& options) {
+  auto tuner = std::make_shared<OnlineTuner>(
+      rt.camera(), offline_best, options, [&rt](std::shared_ptr<const VoParams> p) { rt.setPendingParams(std::move(p)); },
+      [&rt](TuningEvent e) { rt.postTuningEvent(std::move(e)); });
+  OnlineTuner* t = tuner.get();
+  // Hooks run on the VO thread, where reading the odometry is allowed.
+  rt.addFrameHook([t, &rt](const FrameResult& r, const FrameFeatures*, const Frame& frame) {
+    t->onFrame(r, rt.odometry().lastDetection(), frame, rt.odometry().params());
+  });
+  rt.addStopHook([t] { t->shutdown(); });
+  return tuner;
+}
+
+OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_truth) {
+  OnlineTunerOptions o;
+  o.trigger_survivors = cfg.online_trigger_survivors;
+  o.window = cfg.online_window;
+  o.min_window = std::min(o.min_window, o.window);
+  o.budget_ms = cfg.online_budget_ms;
+  o.cooldown_s = cfg.online_cooldown_s;
+  o.threads = cfg.online_threads;
+  o.particles = cfg.online_particles;
+  o.iterations = cfg.online_iterations;
+  o.tau_lo = cfg.online_tau_lo;
+  o.tau_hi = cfg.online_tau_hi;
+  o.knob = parseSecondKnob(cfg.online_knob);
+  o.tune_ransac = cfg.online_tune_ransac;
+  o.nice = cfg.online_nice;
+  o.fitness.kind = parseWindowFitness(cfg.online_fitness);
+  o.fitness.target_survivors = cfg.online_target_survivors;
+  if (o.fitness.kind == WindowFitness::kRpe) o.fitness.ground_truth = ground_truth;
+  return o;
+}
+
+void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner) {
+  const OnlineTuner::Counters c = tuner.counters();
+  const std::vector<JobRecord> jobs = tuner.jobs();
+  std::vector<double> t;
+  for (const auto& j : jobs)
+    if (j.trigger_to_applied_ms >= 0) t.push_back(j.trigger_to_applied_ms);
+  std::sort(t.begin(), t.end());
+  os << "online:     " << c.triggers << " frames below " << tuner.options().trigger_survivors << " survivors, " << c.launched
+     << " jobs (" << c.applied << " applied, " << c.aborted << " aborted); triggers ignored: " << c.skipped_busy
+     << " job running, " << c.skipped_cooldown << " cooldown, " << c.skipped_window << " window short\n";
+  if (!t.empty())
+    os << "online:     trigger to applied median " << t[t.size() / 2] << " ms, max " << t.back() << " ms (budget "
+       << tuner.options().budget_ms << " ms)\n";
+  const ParamSpec* tau = findParam("tau_a");
+  for (const auto& j : jobs) {
+    os << "  job " << j.job_id << ": trigger frame " << j.trigger_seq << ", window " << j.window_first_seq << ".."
+       << j.window_last_seq << ", " << j.evaluations << " evaluations in " << j.duration_ms << " ms, fitness "
+       << j.fitness_before << " -> " << j.fitness_after << ", window survivors " << j.survivors_before << " -> "
+       << j.survivors_after << ", tau_a " << getParam(j.theta_old, *tau) << " -> " << getParam(j.theta_new, *tau);
+    if (tuner.options().knob != SecondKnob::kNone) {
+      const ParamSpec* k = findParam(knobParam(tuner.options().knob));
+      os << ", " << k->name << " " << getParam(j.theta_old, *k) << " -> " << getParam(j.theta_new, *k);
+    }
+    if (j.aborted) os << "; ABORTED: " << j.message;
+    else if (j.applied) os << "; applied " << (j.trigger_to_applied_ms >= 0 ? std::to_string(j.trigger_to_applied_ms) + " ms after the trigger" : "(not yet in force)");
+    else os << "; " << j.message;
+    os << "\n";
+  }
+}
+
+ParamsVersionSink::ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup)
+    : path_(path), lookup_(std::move(lookup)) {
+  f_ = std::fopen(path.c_str(), "w");
+  if (!f_) throw std::runtime_error("parameter log '" + path + "': cannot open for writing: " + std::strerror(errno));
+  std::string header = "params_version,first_seq,first_utime";
+  for (const auto& s : paramTable()) header += std::string(",") + s.name;
+  std::fprintf(f_, "%s\n", header.c_str());
+  std::fflush(f_);
+}
+
+ParamsVersionSink::~ParamsVersionSink() {
+  if (f_) std::fclose(f_);
+}
+
+void ParamsVersionSink::onFrame(const FrameResult& r, const RunCounters&) {
+  if (r.status == VoStatus::kBadFrame || !written_.insert(r.params_version).second) return;
+  std::ostringstream os;
+  os.precision(10);
+  os << r.params_version << ',' << r.seq << ',' << r.utime;
+  const std::optional<VoParams> p = lookup_ ? lookup_(r.params_version) : std::nullopt;
+  for (const auto& s : paramTable()) {
+    os << ',';
+    if (p) os << getParam(*p, s);
+  }
+  if (std::fprintf(f_, "%s\n", os.str().c_str()) < 0 || std::fflush(f_) != 0)
+    throw std::runtime_error("parameter log '" + path_ + "': write failed: " + std::strerror(errno));
+}
+
+void ParamsVersionSink::flush() {
+  if (f_ && std::fflush(f_) != 0)
+    throw std::runtime_error("parameter log '" + path_ + "': flush failed: " + std::strerror(errno));
+}
+
+}  // namespace rgbdvo

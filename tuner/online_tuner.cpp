@@ -1,0 +1,608 @@
+#include "tuner/online_tuner.hpp"
+
+#include "tuner/pso.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <condition_variable>
+#include <sstream>
+#include <stdexcept>
+
+#ifdef __linux__
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <unistd.h>
+#endif
+
+namespace rgbdvo {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double msBetween(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double, std::milli>(b - a).count();
+}
+
+Clock::duration fromMs(double ms) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+}
+
+// Lowers the calling thread's priority once (Linux: niceness is per thread), so that the VO
+// thread wins a shared core.
+void lowerThreadPriority(int nice) {
+#ifdef __linux__
+  thread_local bool done = false;
+  if (done || nice == 0) return;
+  done = true;
+  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
+#else
+  (void)nice;
+#endif
+}
+
+std::array<double, 5> thetaOf(const VoParams& p) {
+  std::array<double, 5> t{};
+  const auto& names = thetaNames();
+  for (size_t i = 0; i < names.size(); ++i) t[i] = getParam(p, *findParam(names[i]));
+  return t;
+}
+
+bool sameOnDims(const SearchSpace& space, const VoParams& a, const VoParams& b) {
+  for (const auto& d : space.dimensions())
+    if (getParam(a, *d.spec) != getParam(b, *d.spec)) return false;
+  return true;
+}
+
+// The job's batch objective: scores candidates on the window, inline or on the evaluation pool,
+// starting a candidate only if it can end before the search deadline (its expected time is the
+// slowest recent candidate, plus the AKAZE runs it would need for a knob value not cached yet).
+class JobObjective : public BatchObjective {
+ public:
+  JobObjective(const WindowEvaluator& ev, const SearchSpace& space, const VoParams& base, ThreadPool* pool,
+               Clock::time_point search_end, const std::atomic<bool>& cancel, double first_estimate_ms,
+               double detect_ms_per_frame, int nice)
+      : ev_(ev), space_(space), base_(base), pool_(pool), end_(search_end), cancel_(cancel),
+        est_ms_(first_estimate_ms), detect_ms_(detect_ms_per_frame), nice_(nice) {}
+
+  std::vector<Evaluation> evaluate(const std::vector<Eigen::VectorXd>& xs, const Deadline& deadline) override {
+    std::vector<Evaluation> out(xs.size());
+    for (size_t i = 0; i < xs.size(); ++i) out[i].x = xs[i];
+    if (!pool_ || xs.size() <= 1) {
+      for (auto& e : out) runOne(e, deadline);
+      return out;
+    }
+    std::mutex mu;
+    std::condition_variable cv;
+    size_t left = out.size();
+    auto done = [&] {
+      std::lock_guard<std::mutex> lk(mu);
+      if (--left == 0) cv.notify_all();
+    };
+    for (auto& e : out) {
+      Evaluation* pe = &e;
+      const bool queued = pool_->submit(
+          [this, pe, &deadline, &done] {
+            lowerThreadPriority(nice_);
+            runOne(*pe, deadline);
+            done();
+          },
+          [pe, &done] {
+            pe->error = "cancelled (pool shut down)";
+            done();
+          });
+      if (!queued) {
+        e.error = "not run: the evaluation pool is not running";
+        done();
+      }
+    }
+    std::unique_lock<std::mutex> lk(mu);
+    cv.wait(lk, [&] { return left == 0; });
+    return out;
+  }
+
+  /// Best score seen (lowest fitness, first on ties); fitness +inf when none.
+  WindowScore bestScore() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return best_;
+  }
+  int skipped() const {
+    std::lock_guard<std::mutex> lk(mu_);
+    return skipped_;
+  }
+
+ private:
+  void runOne(Evaluation& e, const Deadline& deadline) {
+    e.evaluated = false;
+    e.fitness = kInf;
+    const VoParams p = space_.apply(base_, e.x);
+    double est;
+    {
+      std::lock_guard<std::mutex> lk(mu_);
+      est = est_ms_;
+    }
+    const int missing = ev_.missingDetections(p);
+    const auto now = Clock::now();
+    if (cancel_.load() || deadline.passed() || now + fromMs(est + missing * detect_ms_) > end_) {
+      std::lock_guard<std::mutex> lk(mu_);
+      ++skipped_;
+      e.error = cancel_.load() ? "skipped: job cancelled" : "skipped: would end after the deadline";
+      return;
+    }
+    e.evaluated = true;
+    const auto t0 = Clock::now();
+    try {
+      WindowScore s = ev_.score(p);
+      e.fitness = std::isnan(s.fitness) ? kInf : s.fitness;
+      if (!std::isfinite(e.fitness)) e.error = s.error.empty() ? "fitness not finite" : s.error;
+      std::lock_guard<std::mutex> lk(mu_);
+      if (s.fitness < best_.fitness) best_ = std::move(s);
+    } catch (const std::exception& ex) {
+      e.fitness = kInf;
+      e.error = ex.what();
+    } catch (...) {
+      e.fitness = kInf;
+      e.error = "unknown exception";
+    }
+    const double ms = msBetween(t0, Clock::now());
+    e.seconds = ms * 1e-3;
+    if (missing == 0) {
+      // Expected time of the next candidate: the slowest of the last four cache-only ones.
+      std::lock_guard<std::mutex> lk(mu_);
+      recent_[recent_n_++ % recent_.size()] = ms;
+      const size_t k = std::min(recent_n_, recent_.size());
+      est_ms_ = *std::max_element(recent_.begin(), recent_.begin() + static_cast<long>(k));
+    }
+  }
+
+  const WindowEvaluator& ev_;
+  const SearchSpace& space_;
+  const VoParams base_;
+  ThreadPool* pool_;
+  const Clock::time_point end_;
+  const std::atomic<bool>& cancel_;
+  mutable std::mutex mu_;
+  double est_ms_;
+  const double detect_ms_;
+  const int nice_;
+  std::array<double, 4> recent_{};
+  size_t recent_n_ = 0;
+  int skipped_ = 0;
+  WindowScore best_;
+};
+
+}  // namespace
+
+// ------------------------------------------------------------------------------------ options
+
+const char* toString(SecondKnob k) {
+  switch (k) {
+    case SecondKnob::kNone: return "none";
+    case SecondKnob::kSublevels: return "sublevels";
+    case SecondKnob::kDiffusivity: return "diffusivity";
+    case SecondKnob::kOctaves: return "octaves";
+  }
+  return "?";
+}
+
+SecondKnob parseSecondKnob(const std::string& s) {
+  if (s == "none" || s.empty()) return SecondKnob::kNone;
+  if (s == "sublevels" || s == "akaze_sublevels") return SecondKnob::kSublevels;
+  if (s == "diffusivity" || s == "akaze_diffusivity") return SecondKnob::kDiffusivity;
+  if (s == "octaves" || s == "akaze_octaves") return SecondKnob::kOctaves;
+  throw std::invalid_argument("on-line knob '" + s + "': expected none, sublevels, diffusivity or octaves");
+}
+
+const char* knobParam(SecondKnob k) {
+  switch (k) {
+    case SecondKnob::kNone: return "";
+    case SecondKnob::kSublevels: return "akaze_sublevels";
+    case SecondKnob::kDiffusivity: return "akaze_diffusivity";
+    case SecondKnob::kOctaves: return "akaze_octaves";
+  }
+  return "";
+}
+
+std::pair<int, int> defaultKnobBox(SecondKnob k) {
+  switch (k) {
+    case SecondKnob::kSublevels: return {2, 6};
+    case SecondKnob::kOctaves: return {2, 6};
+    case SecondKnob::kDiffusivity: return {0, 3};
+    case SecondKnob::kNone: break;
+  }
+  return {0, 0};
+}
+
+std::string OnlineTunerOptions::validate() const {
+  std::ostringstream os;
+  if (trigger_survivors < 1) os << "trigger_survivors = " << trigger_survivors << ": must be >= 1";
+  else if (window < 2) os << "window = " << window << ": must be >= 2";
+  else if (min_window < 2 || min_window > window) os << "min_window = " << min_window << ": must be in [2, window = " << window << "]";
+  else if (!(budget_ms > 0)) os << "budget_ms = " << budget_ms << ": must be > 0";
+  else if (!(cooldown_s >= 0)) os << "cooldown_s = " << cooldown_s << ": must be >= 0";
+  else if (threads < 1) os << "threads = " << threads << ": must be >= 1";
+  else if (particles < 1) os << "particles = " << particles << ": must be >= 1";
+  else if (iterations < 0) os << "iterations = " << iterations << ": must be >= 0";
+  else if (stall_iterations < 0) os << "stall_iterations = " << stall_iterations << ": must be >= 0";
+  else if (!(tau_lo >= findParam("tau_a")->lo && tau_lo < tau_hi && tau_hi <= findParam("tau_a")->hi))
+    os << "tau box [" << tau_lo << ", " << tau_hi << "]: must satisfy " << findParam("tau_a")->lo << " <= tau_lo < tau_hi <= "
+       << findParam("tau_a")->hi;
+  else if (max_previous_bests < 0) os << "max_previous_bests = " << max_previous_bests << ": must be >= 0";
+  else if (!(min_gain >= 0)) os << "min_gain = " << min_gain << ": must be >= 0";
+  else if (nice < -20 || nice > 19) os << "nice = " << nice << ": must be in [-20, 19]";
+  if (!os.str().empty()) return os.str();
+  if (knob != SecondKnob::kNone) {
+    auto box = (knob_lo == 0 && knob_hi == 0) ? defaultKnobBox(knob) : std::pair<int, int>{knob_lo, knob_hi};
+    const ParamSpec* s = findParam(knobParam(knob));
+    if (!(box.first >= s->lo && box.first < box.second && box.second <= s->hi)) {
+      os << knobParam(knob) << " box [" << box.first << ", " << box.second << "]: must satisfy " << s->lo
+         << " <= lo < hi <= " << s->hi;
+      return os.str();
+    }
+  }
+  if (std::string e = fitness.validate(); !e.empty()) return "fitness: " + e;
+  return {};
+}
+
+VoParams withDetectionFloor(const VoParams& p, const OnlineTunerOptions& opt) {
+  VoParams q = p;
+  q.detect_floor_tau = opt.tau_lo;
+  return q;
+}
+
+// -------------------------------------------------------------------------------------- tuner
+
+OnlineTuner::OnlineTuner(const CameraIntrinsics& camera, const VoParams& offline_best, OnlineTunerOptions options,
+                         ApplyFn apply, PublishFn publish)
+    : camera_(camera), offline_best_(offline_best), opt_(std::move(options)), apply_(std::move(apply)),
+      publish_(std::move(publish)), window_(static_cast<size_t>(std::max(2, opt_.window))) {
+  if (std::string e = opt_.validate(); !e.empty()) throw std::invalid_argument("online_tuner: " + e);
+  if (std::string e = validate(offline_best_); !e.empty()) throw std::invalid_argument("online_tuner: off-line parameters: " + e);
+  if (std::string e = camera_.validate(); !e.empty()) throw std::invalid_argument("online_tuner: camera: " + e);
+  if (!apply_ || !publish_) throw std::invalid_argument("online_tuner: apply and publish callbacks are required");
+  job_pool_ = std::make_unique<ThreadPool>(1, 1);
+  if (opt_.threads > 1) eval_pool_ = std::make_unique<ThreadPool>(opt_.threads, std::max(1, opt_.particles));
+  recent_frame_ms_.reserve(30);
+}
+
+OnlineTuner::~OnlineTuner() { shutdown(); }
+
+void OnlineTuner::shutdown() {
+  shut_.store(true);
+  cancel_.store(true);
+  job_pool_->shutdown(ThreadPool::ShutdownMode::kDrain);
+  if (eval_pool_) eval_pool_->shutdown(ThreadPool::ShutdownMode::kDrain);
+}
+
+OnlineTuner::Counters OnlineTuner::counters() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return counters_;
+}
+
+std::vector<JobRecord> OnlineTuner::jobs() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return jobs_;
+}
+
+std::optional<VoParams> OnlineTuner::paramsForVersion(int v) const {
+  std::lock_guard<std::mutex> lk(mu_);
+  auto it = versions_.find(v);
+  if (it == versions_.end()) return std::nullopt;
+  return it->second.second;
+}
+
+std::map<int, std::pair<uint64_t, VoParams>> OnlineTuner::versions() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return versions_;
+}
+
+SearchSpace OnlineTuner::searchSpace(double floor_tau) const {
+  std::vector<std::string> names{"tau_a"};
+  std::vector<double> lo{std::max(opt_.tau_lo, floor_tau)}, hi{opt_.tau_hi};
+  if (!(lo[0] < hi[0]))
+    throw std::invalid_argument("tau box: the window's detection floor " + std::to_string(floor_tau) +
+                                " is not below tau_hi = " + std::to_string(opt_.tau_hi));
+  if (opt_.knob != SecondKnob::kNone) {
+    auto box = (opt_.knob_lo == 0 && opt_.knob_hi == 0) ? defaultKnobBox(opt_.knob)
+                                                       : std::pair<int, int>{opt_.knob_lo, opt_.knob_hi};
+    names.push_back(knobParam(opt_.knob));
+    // +-0.499 so that rounding gives every integer level the same share of the unit interval.
+    lo.push_back(box.first - 0.499);
+    hi.push_back(box.second + 0.499);
+  }
+  if (opt_.tune_ransac) {
+    for (const char* n : {"d_e1_m", "gamma_o1", "d_e2_m", "gamma_o2"}) {
+      names.push_back(n);
+      lo.push_back(findParam(n)->lo);
+      hi.push_back(findParam(n)->hi);
+    }
+  }
+  return SearchSpace(names, lo, hi);
+}
+
+std::vector<Seed> OnlineTuner::buildSeeds(const SearchSpace& space, const VoParams& in_force,
+                                          double fitness_in_force) const {
+  std::vector<VoParams> prev;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    prev = previous_bests_;
+  }
+  std::vector<Seed> seeds;
+  std::vector<VoParams> taken;
+  auto add = [&](const VoParams& p) {
+    // Rounded through the box (clamped, integer knobs rounded) so equality is what a candidate sees.
+    const VoParams q = space.apply(in_force, space.fromParams(p));
+    for (const VoParams& t : taken)
+      if (sameOnDims(space, t, q)) return;
+    Seed s;
+    s.x = space.fromParams(q);
+    if (sameOnDims(space, q, in_force) && std::isfinite(fitness_in_force)) s.fitness = fitness_in_force;
+    seeds.push_back(std::move(s));
+    taken.push_back(q);
+  };
+  add(offline_best_);  // particle 0, always
+  const int room = std::min(opt_.max_previous_bests, opt_.particles - 1);
+  for (const VoParams& p : prev) {
+    if (static_cast<int>(seeds.size()) - 1 >= room) break;
+    add(p);
+  }
+  return seeds;
+}
+
+void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatures> detection, const Frame& frame,
+                          const VoParams& in_force) {
+  const auto now = Clock::now();
+  WindowFrame wf;
+  wf.seq = r.seq;
+  wf.utime = r.utime;
+  wf.detection = std::move(detection);
+  wf.akaze_octaves = in_force.akaze_octaves;
+  wf.akaze_sublevels = in_force.akaze_sublevels;
+  wf.akaze_diffusivity = in_force.akaze_diffusivity;
+  if (opt_.knob != SecondKnob::kNone) wf.frame = std::make_shared<const Frame>(frame);  // shares the pixels
+  wf.status = r.status;
+  wf.survivors = r.survivors();
+  wf.params_version = r.params_version;
+  window_.push(std::move(wf));
+
+  std::unique_lock<std::mutex> lk(mu_);
+  ++counters_.frames;
+  if (recent_frame_ms_.size() < 30) recent_frame_ms_.push_back(r.times.total);
+  else recent_frame_ms_[recent_pos_++ % 30] = r.times.total;
+  if (r.params_version != last_version_) {
+    last_version_ = r.params_version;
+    versions_.emplace(r.params_version, std::make_pair(r.seq, in_force));
+    // The swap happened just before this frame started: frame start ~ now - its processing time.
+    for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
+      if (it->applied && it->trigger_to_applied_ms < 0 && it->expected_version == r.params_version) {
+        it->trigger_to_applied_ms = msBetween(it->trigger_time, now - fromMs(r.times.total));
+        break;
+      }
+    }
+  }
+  if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame) return;
+  if (r.survivors() >= opt_.trigger_survivors) return;
+  ++counters_.triggers;
+  if (running_.load()) {
+    ++counters_.skipped_busy;
+    return;
+  }
+  if (now < cooldown_until_) {
+    ++counters_.skipped_cooldown;
+    return;
+  }
+  if (window_.size() < static_cast<size_t>(opt_.min_window)) {
+    ++counters_.skipped_window;
+    return;
+  }
+  Job job;
+  job.id = next_job_id_;
+  job.trigger_seq = r.seq;
+  job.trigger_utime = r.utime;
+  job.trigger_time = now;
+  job.in_force = in_force;
+  job.version = r.params_version;
+  if (opt_.swap_reserve_ms >= 0) {
+    job.reserve_ms = opt_.swap_reserve_ms;
+  } else {
+    std::vector<double> v = recent_frame_ms_;
+    const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(0.9 * (v.size() - 1))));
+    std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
+    job.reserve_ms = v[k];
+  }
+  lk.unlock();
+  job.window = window_.snapshot();
+  running_.store(true);
+  auto shared_job = std::make_shared<Job>(std::move(job));
+  if (!job_pool_->trySubmit([this, shared_job] { runJob(*shared_job); })) {
+    running_.store(false);
+    lk.lock();
+    ++counters_.skipped_busy;
+    return;
+  }
+  lk.lock();
+  ++next_job_id_;
+  ++counters_.launched;
+}
+
+TuningEvent OnlineTuner::eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const {
+  TuningEvent e;
+  e.kind = kind;
+  e.utime = job.trigger_utime;
+  e.job_id = job.id;
+  e.trigger_seq = job.trigger_seq;
+  e.window_first_seq = job.window.empty() ? 0 : job.window.front().seq;
+  e.window_last_seq = job.window.empty() ? 0 : job.window.back().seq;
+  e.duration_ms = msBetween(job.trigger_time, Clock::now());
+  e.theta_old = thetaOf(job.in_force);
+  e.theta_new = thetaOf(theta_new);
+  if (opt_.knob != SecondKnob::kNone) {
+    const ParamSpec* s = findParam(knobParam(opt_.knob));
+    e.extra_names.push_back(s->name);
+    e.extra_old.push_back(getParam(job.in_force, *s));
+    e.extra_new.push_back(getParam(theta_new, *s));
+  }
+  e.params_version = job.version;
+  return e;
+}
+
+void OnlineTuner::runJob(const Job& job) {
+  lowerThreadPriority(opt_.nice);
+  const int now_active = ++active_jobs_;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    counters_.peak_jobs = std::max(counters_.peak_jobs, now_active);
+  }
+  const auto t_start = Clock::now();
+  const auto hard_end = job.trigger_time + fromMs(opt_.budget_ms);
+  // Leave room for the swap: the VO applies the set before its next frame, and the "applied"
+  // clock stops when that frame starts, so the search must end one frame time early.
+  const auto search_end = hard_end - fromMs(job.reserve_ms + 2.0);
+
+  JobRecord rec;
+  rec.job_id = job.id;
+  rec.trigger_seq = job.trigger_seq;
+  rec.window_first_seq = job.window.empty() ? 0 : job.window.front().seq;
+  rec.window_last_seq = job.window.empty() ? 0 : job.window.back().seq;
+  rec.window_frames = static_cast<int>(job.window.size());
+  rec.start_delay_ms = msBetween(job.trigger_time, t_start);
+  rec.theta_old = rec.theta_new = job.in_force;
+  rec.trigger_time = job.trigger_time;
+
+  TuningEvent started = eventBase(job, TuningEvent::Kind::kStarted, job.in_force);
+  started.message = "trigger: " + std::to_string(job.window.empty() ? 0 : job.window.back().survivors) + " survivors < " +
+                    std::to_string(opt_.trigger_survivors);
+  publish_(started);
+
+  std::optional<VoParams> to_apply;
+  try {
+    if (opt_.job_probe) opt_.job_probe(job.id);
+    WindowEvaluator ev(job.window, camera_, opt_.fitness);
+    const SearchSpace space = searchSpace(ev.floorTau());
+    const VoParams base = job.in_force;
+
+    // fitness_before: the parameters in force; this also builds the consecutive distance tables.
+    const auto tb = Clock::now();
+    double f_before = kInf;
+    WindowScore s_before;
+    try {
+      s_before = ev.score(job.in_force);
+      f_before = s_before.fitness;
+    } catch (const std::exception& e) {
+      s_before.error = e.what();
+    }
+    rec.before_eval_ms = msBetween(tb, Clock::now());
+    rec.fitness_before = f_before;
+    rec.survivors_before = s_before.mean_survivors;
+
+    double detect_ms = 0;
+    for (const auto& f : job.window) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
+    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, rec.before_eval_ms, detect_ms, opt_.nice);
+
+    PsoOptions pso;
+    pso.particles = opt_.particles;
+    pso.common.max_iterations = opt_.iterations;
+    pso.common.stall_iterations = opt_.stall_iterations;
+    pso.common.seed = opt_.seed + static_cast<uint64_t>(job.id);
+    pso.common.seeds = buildSeeds(space, job.in_force, f_before);
+    const double left_s = std::chrono::duration<double>(search_end - Clock::now()).count();
+    pso.common.budget.max_seconds = std::max(1e-6, left_s);
+    double published_best = f_before;
+    pso.common.on_iteration = [&](const IterationInfo& info) {
+      if (info.best_fitness < published_best) {
+        published_best = info.best_fitness;
+        TuningEvent nb = eventBase(job, TuningEvent::Kind::kNewBest, space.apply(base, info.best_x));
+        nb.evaluations = info.evaluations;
+        nb.fitness_before = f_before;
+        nb.fitness_after = info.best_fitness;
+        nb.message = "iteration " + std::to_string(info.iteration);
+        publish_(nb);
+      }
+      return !cancel_.load();
+    };
+    const OptimResult res = optimizePso(space.dims(), objective, pso);
+    const WindowEvaluator::Stats st = ev.stats();
+    rec.evaluations = res.evaluations + 1;  // + fitness_before
+    rec.skipped = objective.skipped();
+    rec.redetections = st.detections;
+    rec.redetect_ms = st.detect_ms;
+    rec.tables_ms = st.tables_ms;
+    if (cancel_.load()) throw std::runtime_error("shutdown: job stopped, nothing applied");
+
+    const bool better = std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
+    rec.fitness_after = better ? res.best_fitness : f_before;
+    std::ostringstream msg;
+    msg << toString(res.stop) << ", " << res.iterations << " iterations";
+    if (rec.skipped > 0) msg << ", " << rec.skipped << " candidates skipped at the deadline";
+    if (better) {
+      const VoParams theta = space.apply(base, res.best_x);
+      if (std::string e = validate(theta); !e.empty()) throw std::runtime_error("best candidate invalid: " + e);
+      to_apply = theta;
+      rec.theta_new = theta;
+      const WindowScore bs = objective.bestScore();
+      rec.survivors_after = bs.mean_survivors;
+      msg << "; applied";
+    } else {
+      rec.survivors_after = rec.survivors_before;
+      msg << "; kept the parameters in force (no candidate beat them" << (std::isfinite(f_before) ? "" : ": none scored")
+          << ")";
+      if (!std::isfinite(f_before) && !s_before.error.empty()) msg << ": " << s_before.error;
+    }
+    rec.message = msg.str();
+  } catch (const std::exception& e) {
+    rec.aborted = true;
+    rec.message = e.what();
+  } catch (...) {
+    rec.aborted = true;
+    rec.message = "unknown exception";
+  }
+  rec.duration_ms = msBetween(job.trigger_time, Clock::now());
+
+  if (rec.aborted) {
+    TuningEvent ab = eventBase(job, TuningEvent::Kind::kAborted, job.in_force);
+    ab.evaluations = rec.evaluations;
+    ab.fitness_before = rec.fitness_before;
+    ab.fitness_after = rec.fitness_before;
+    ab.message = rec.message;
+    storeRecord(std::move(rec));
+    publish_(ab);
+    endJob();
+    return;
+  }
+  TuningEvent fin = eventBase(job, TuningEvent::Kind::kFinished, rec.theta_new);
+  fin.evaluations = rec.evaluations;
+  fin.fitness_before = rec.fitness_before;
+  fin.fitness_after = rec.fitness_after;
+  fin.message = rec.message;
+  if (to_apply) {
+    rec.applied = true;
+    rec.expected_version = job.version + 1;
+    fin.params_version = rec.expected_version;
+  }
+  // The record goes in before the swap is handed over, so that the hook can time the swap; the
+  // job counts as running until its last event is out, so events of two jobs never interleave.
+  storeRecord(std::move(rec));
+  if (to_apply) apply_(std::make_shared<const VoParams>(*to_apply));
+  publish_(fin);
+  endJob();
+}
+
+void OnlineTuner::storeRecord(JobRecord rec) {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (rec.aborted) ++counters_.aborted;
+  if (rec.applied) {
+    ++counters_.applied;
+    previous_bests_.insert(previous_bests_.begin(), rec.theta_new);
+    if (previous_bests_.size() > 64) previous_bests_.resize(64);
+  }
+  jobs_.push_back(std::move(rec));
+}
+
+void OnlineTuner::endJob() {
+  std::lock_guard<std::mutex> lk(mu_);
+  cooldown_until_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.cooldown_s));
+  --active_jobs_;
+  running_.store(false);
+}
+
+}  // namespace rgbdvo

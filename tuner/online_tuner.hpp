@@ -1,0 +1,219 @@
+/// The on-line tuner (issue 6): when too few keypoints survive the RANSAC loops it tunes tau_A
+/// (and optionally a second AKAZE knob and the RANSAC parameters) on a window of recent frames
+/// with a seeded PSO within a time budget, and hands the best parameters to the VO, which swaps
+/// them in between frames.
+///
+/// Threads and states. `onFrame()` is the runtime's frame hook: it runs on the VO thread after
+/// each processed frame, copies shared pointers into the window, and returns in microseconds; it
+/// never blocks and never waits for a job. A job runs on the tuner's own bounded pool (one job
+/// thread, queue of one); candidate evaluations run inline on it when `threads` = 1, else on an
+/// evaluation pool of `threads` workers. States of the tuner: idle -> running (one job) -> idle,
+/// shut down (final). At most one job exists at a time: a trigger while one runs, or before the
+/// cooldown since the last one ended has passed, is counted and ignored.
+///
+/// A job: (1) STARTED event; (2) scores the parameters in force on the window (fitness_before);
+/// (3) PSO over the box with seeds: particle 0 = the off-line best (the parameters the run
+/// started with), particles 1.. = the bests of earlier jobs (most recent first, distinct), the
+/// rest random; a seed equal to the parameters in force reuses fitness_before instead of being
+/// evaluated again (Seed::fitness); NEW_BEST events as the best improves; (4) at the deadline
+/// (trigger time + budget, minus the time one VO frame and one candidate take, so the swap lands
+/// within the budget) or when the PSO stops, the best found is applied through `apply` if it
+/// beats fitness_before by more than `min_gain`; (5) FINISHED (theta_new = what was applied, or
+/// theta_old) or ABORTED (an exception, or shutdown) event. A job that throws never takes the
+/// tuner or the VO down: the exception is caught at the job boundary, ABORTED says why, nothing
+/// is applied, and the tuner returns to idle.
+///
+/// Which parameters each frame used: the hook sees FrameResult::params_version and records the
+/// parameters in force for each new version (paramsForVersion()), so a stats file's
+/// params_version column maps to a full parameter set.
+#pragma once
+
+#include "core/camera.hpp"
+#include "core/features.hpp"
+#include "core/frame.hpp"
+#include "core/odometry.hpp"
+#include "core/params.hpp"
+#include "tuner/optimizer.hpp"
+#include "tuner/search_space.hpp"
+#include "tuner/thread_pool.hpp"
+#include "tuner/tuning_event.hpp"
+#include "tuner/window.hpp"
+#include "tuner/window_evaluator.hpp"
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace rgbdvo {
+
+/// The AKAZE knob searched besides tau_A. OpenCV 4.6's cv::AKAZE does not expose the paper's
+/// contrast-factor percentile tau_P; see tuner/README_online.md for the measured substitute.
+enum class SecondKnob { kNone, kSublevels, kDiffusivity, kOctaves };
+const char* toString(SecondKnob k);
+/// "none" | "sublevels" | "diffusivity" | "octaves"; throws std::invalid_argument otherwise.
+SecondKnob parseSecondKnob(const std::string& s);
+/// Parameter-table name of the knob ("akaze_sublevels", ...), "" for kNone.
+const char* knobParam(SecondKnob k);
+
+struct OnlineTunerOptions {
+  int trigger_survivors = 50;   ///< a frame with fewer survivors of both RANSAC loops triggers (paper: 50)
+  int window = 10;              ///< frames kept for a job (>= 2)
+  int min_window = 4;           ///< a job needs at least this many frames in the window (>= 2)
+  double budget_ms = 1000;      ///< trigger to applied, milliseconds (> 0)
+  double cooldown_s = 2.0;      ///< no trigger is taken until this long after the last job ended, seconds
+  int threads = 1;              ///< threads evaluating candidates (>= 1; 1 = inline on the job thread)
+  int particles = 12;
+  int iterations = 5;           ///< PSO iterations after the initial swarm
+  int stall_iterations = 3;     ///< stop after this many iterations without improvement (0 = never)
+  double tau_lo = 3e-4;         ///< tau_A search box; tau_lo is also the live VO's detection floor
+  double tau_hi = 4e-3;
+  SecondKnob knob = SecondKnob::kNone;
+  int knob_lo = 0, knob_hi = 0; ///< knob box (integers); 0/0 = the knob's default box (defaultKnobBox)
+  bool tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2 (table bounds)
+  int max_previous_bests = 11;  ///< seeds from earlier jobs (paper: 11), at most particles - 1
+  double min_gain = 0;          ///< apply only when best < fitness_before - min_gain
+  uint64_t seed = 1;            ///< PSO seed of job k is seed + k
+  int nice = 5;                 ///< niceness of the tuner's threads (Linux; 0 = unchanged)
+  /// Extra wait reserved for the swap: the VO applies new parameters before its next frame.
+  /// < 0: estimate from recent frame times (p90 of the last 30), else this many milliseconds.
+  double swap_reserve_ms = -1;
+  FitnessOptions fitness;
+
+  /// Test instrumentation: called on the job thread right after STARTED (may sleep or throw).
+  std::function<void(int64_t job_id)> job_probe;
+
+  /// Empty when valid, else "field = value: rule".
+  std::string validate() const;
+};
+
+/// The knob's default box: sublevels 2..6, octaves 2..6, diffusivity 0..3.
+std::pair<int, int> defaultKnobBox(SecondKnob k);
+
+/// Parameters for the live VO when the on-line tuner is on: `p` with detect_floor_tau set to the
+/// bottom of the tuner's tau box, so every frame's detection can serve any candidate tau_A.
+VoParams withDetectionFloor(const VoParams& p, const OnlineTunerOptions& opt);
+
+/// What one job did (for the benchmark and tests).
+struct JobRecord {
+  int64_t job_id = 0;
+  uint64_t trigger_seq = 0;
+  uint64_t window_first_seq = 0, window_last_seq = 0;
+  int window_frames = 0;
+  double start_delay_ms = 0;       ///< trigger to job start (pool pick-up)
+  double duration_ms = 0;          ///< trigger to end of the job
+  double trigger_to_applied_ms = -1;  ///< trigger to the start of the first frame with the new parameters (-1: none)
+  int evaluations = 0;
+  int skipped = 0;                 ///< candidates not started (deadline)
+  double fitness_before = kInf, fitness_after = kInf;
+  double survivors_before = 0, survivors_after = 0;  ///< mean window survivors of old / best parameters
+  VoParams theta_old, theta_new;
+  bool applied = false;
+  bool aborted = false;
+  std::string message;             ///< stop reason or abort reason
+  int redetections = 0;            ///< AKAZE runs for other knob values
+  double redetect_ms = 0, tables_ms = 0;
+  double before_eval_ms = 0;       ///< scoring the parameters in force (builds the caches)
+  int expected_version = -1;       ///< params_version the applied set gets
+  std::chrono::steady_clock::time_point trigger_time;  ///< when the hook saw the triggering frame
+};
+
+class OnlineTuner {
+ public:
+  using ApplyFn = std::function<void(std::shared_ptr<const VoParams>)>;
+  using PublishFn = std::function<void(TuningEvent)>;
+
+  /// `offline_best`: the parameters the run started with (particle 0 of every job). `apply`
+  /// hands a parameter set to the VO (Runtime::setPendingParams); `publish` an event
+  /// (Runtime::postTuningEvent). Both must be thread-safe and must not block. Throws
+  /// std::invalid_argument for invalid options or parameters.
+  OnlineTuner(const CameraIntrinsics& camera, const VoParams& offline_best, OnlineTunerOptions options, ApplyFn apply,
+              PublishFn publish);
+  /// Calls shutdown().
+  ~OnlineTuner();
+  OnlineTuner(const OnlineTuner&) = delete;
+  OnlineTuner& operator=(const OnlineTuner&) = delete;
+
+  /// The frame hook (VO thread, after Odometry::process). `detection` = Odometry::lastDetection(),
+  /// `in_force` = Odometry::params() (the parameters this frame used). Returns in microseconds.
+  void onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatures> detection, const Frame& frame,
+               const VoParams& in_force);
+
+  /// Stops taking triggers; a running job is told to stop (it publishes ABORTED "shutdown" and
+  /// applies nothing) and joined. Idempotent. Call before the runtime's VO loop ends so that
+  /// the ABORTED event is delivered.
+  void shutdown();
+
+  struct Counters {
+    uint64_t frames = 0;          ///< frames seen by the hook
+    uint64_t triggers = 0;        ///< frames below the trigger
+    uint64_t launched = 0;        ///< jobs started
+    uint64_t skipped_busy = 0;    ///< triggers while a job ran
+    uint64_t skipped_cooldown = 0;
+    uint64_t skipped_window = 0;  ///< too few frames in the window
+    uint64_t applied = 0;         ///< jobs that applied new parameters
+    uint64_t aborted = 0;
+    int peak_jobs = 0;            ///< most jobs running at once (must stay 1)
+  };
+  Counters counters() const;
+  std::vector<JobRecord> jobs() const;
+  bool busy() const { return running_.load(); }
+  /// Parameters of version v as the hook saw them in force (nullopt: not seen yet).
+  std::optional<VoParams> paramsForVersion(int v) const;
+  /// Every version seen so far with the seq of the first frame that used it.
+  std::map<int, std::pair<uint64_t, VoParams>> versions() const;
+  const OnlineTunerOptions& options() const { return opt_; }
+  /// The search space of a job whose window floor is `floor_tau`.
+  SearchSpace searchSpace(double floor_tau) const;
+  /// Seeds of a job (exposed for tests): particle 0 = off-line best, then earlier bests, each
+  /// with Seed::fitness = `fitness_in_force` when it equals `in_force` on the searched dims.
+  std::vector<Seed> buildSeeds(const SearchSpace& space, const VoParams& in_force, double fitness_in_force) const;
+
+ private:
+  struct Job {
+    int64_t id = 0;
+    uint64_t trigger_seq = 0;
+    int64_t trigger_utime = 0;
+    std::chrono::steady_clock::time_point trigger_time;
+    std::vector<WindowFrame> window;
+    VoParams in_force;
+    int version = 0;
+    double reserve_ms = 0;
+  };
+  void runJob(const Job& job);
+  void storeRecord(JobRecord rec);
+  void endJob();
+  TuningEvent eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const;
+
+  CameraIntrinsics camera_;
+  VoParams offline_best_;
+  OnlineTunerOptions opt_;
+  ApplyFn apply_;
+  PublishFn publish_;
+  FrameWindow window_;
+  std::unique_ptr<ThreadPool> job_pool_, eval_pool_;
+
+  std::atomic<bool> running_{false};
+  std::atomic<bool> cancel_{false};
+  std::atomic<bool> shut_{false};
+  std::atomic<int> active_jobs_{0};
+
+  mutable std::mutex mu_;  // everything below
+  Counters counters_;
+  std::chrono::steady_clock::time_point cooldown_until_{};
+  std::vector<JobRecord> jobs_;
+  std::vector<VoParams> previous_bests_;  // most recent first
+  std::map<int, std::pair<uint64_t, VoParams>> versions_;
+  int last_version_ = -1;
+  int64_t next_job_id_ = 1;
+  std::vector<double> recent_frame_ms_;  // ring of the last 30 VO frame times
+  size_t recent_pos_ = 0;
+};
+
+}  // namespace rgbdvo

@@ -1,0 +1,36 @@
+#include "tuner/window.hpp"
+
+#include <stdexcept>
+#include <string>
+
+namespace rgbdvo {
+
+FrameWindow::FrameWindow(size_t capacity) : capacity_(capacity) {
+  if (capacity < 2)
+    throw std::invalid_argument("window = " + std::to_string(capacity) + ": must be >= 2 frames");
+}
+
+void FrameWindow::push(WindowFrame f) {
+  if (!f.detection) return;
+  std::lock_guard<std::mutex> lk(mu_);
+  if (!frames_.empty() && f.seq <= frames_.back().seq) frames_.clear();  // stream restarted
+  frames_.push_back(std::move(f));
+  while (frames_.size() > capacity_) frames_.pop_front();
+}
+
+std::vector<WindowFrame> FrameWindow::snapshot() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return {frames_.begin(), frames_.end()};
+}
+
+size_t FrameWindow::size() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return frames_.size();
+}
+
+void FrameWindow::clear() {
+  std::lock_guard<std::mutex> lk(mu_);
+  frames_.clear();
+}
+
+}  // namespace rgbdvo

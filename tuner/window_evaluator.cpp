@@ -1,0 +1,244 @@
+#include "tuner/window_evaluator.hpp"
+
+#include "core/metrics.hpp"
+#include "core/odometry.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+namespace rgbdvo {
+
+namespace {
+using Clock = std::chrono::steady_clock;
+double msSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+std::string keyText(const AkazeKey& k) {
+  return "akaze_octaves " + std::to_string(k[0]) + ", akaze_sublevels " + std::to_string(k[1]) +
+         ", akaze_diffusivity " + std::to_string(k[2]);
+}
+}  // namespace
+
+const char* toString(WindowFitness f) {
+  return f == WindowFitness::kRpe ? "rpe" : "self";
+}
+
+WindowFitness parseWindowFitness(const std::string& s) {
+  if (s == "self") return WindowFitness::kSelfSupervised;
+  if (s == "rpe") return WindowFitness::kRpe;
+  throw std::invalid_argument("on-line fitness '" + s + "': expected self or rpe");
+}
+
+std::string FitnessOptions::validate() const {
+  std::ostringstream os;
+  auto positive = [&](const char* name, double v) {
+    if (!(v > 0)) os << name << " = " << v << ": must be > 0";
+    return os.str().empty();
+  };
+  auto nonneg = [&](const char* name, double v) {
+    if (!(v >= 0)) os << name << " = " << v << ": must be >= 0";
+    return os.str().empty();
+  };
+  if (!positive("target_survivors", target_survivors) || !positive("residual_scale_m", residual_scale_m) ||
+      !positive("consistency_t_m", consistency_t_m) || !positive("consistency_deg", consistency_deg) ||
+      !positive("cost_keypoints", cost_keypoints) || !positive("max_dt_s", max_dt_s) ||
+      !nonneg("w_shortfall", w_shortfall) || !nonneg("w_residual", w_residual) ||
+      !nonneg("w_consistency", w_consistency) || !nonneg("w_cost", w_cost) ||
+      !nonneg("rpe_rot_weight", rpe_rot_weight))
+    return os.str();
+  if (consistency_stride < 1) return "consistency_stride = " + std::to_string(consistency_stride) + ": must be >= 1";
+  if (kind == WindowFitness::kRpe && ground_truth.size() < 3)
+    return "fitness rpe needs a ground-truth trajectory (have " + std::to_string(ground_truth.size()) + " poses)";
+  return {};
+}
+
+AkazeKey akazeKey(const VoParams& p) { return {p.akaze_octaves, p.akaze_sublevels, p.akaze_diffusivity}; }
+
+WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt)
+    : frames_(std::move(frames)), cam_(cam), opt_(std::move(opt)) {
+  if (frames_.size() < 2)
+    throw std::invalid_argument("tuning window has " + std::to_string(frames_.size()) + " frames: need at least 2");
+  if (std::string e = opt_.validate(); !e.empty()) throw std::invalid_argument("on-line fitness: " + e);
+  can_redetect_ = true;
+  for (size_t i = 0; i < frames_.size(); ++i) {
+    const WindowFrame& f = frames_[i];
+    if (!f.detection) throw std::invalid_argument("tuning window: frame " + std::to_string(f.seq) + " has no detection");
+    if (i > 0 && f.seq <= frames_[i - 1].seq) throw std::invalid_argument("tuning window: frames not in increasing seq");
+    floor_tau_ = std::max(floor_tau_, f.floorTau());
+    if (!f.frame) can_redetect_ = false;
+  }
+}
+
+int WindowEvaluator::indexOf(uint64_t seq) const {
+  // Window frames are few and sorted: binary search on seq.
+  auto it = std::lower_bound(frames_.begin(), frames_.end(), seq,
+                             [](const WindowFrame& f, uint64_t s) { return f.seq < s; });
+  if (it == frames_.end() || it->seq != seq)
+    throw std::logic_error("tuning window: frame " + std::to_string(seq) + " is not in the window");
+  return static_cast<int>(it - frames_.begin());
+}
+
+std::shared_ptr<const FrameFeatures> WindowEvaluator::detection(int i, const AkazeKey& key, const VoParams& p) const {
+  const WindowFrame& f = frames_[i];
+  if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) return f.detection;
+  std::shared_ptr<DetSlot> slot;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    auto& s = dets_[{i, key}];
+    if (!s) s = std::make_shared<DetSlot>();
+    slot = s;
+  }
+  std::call_once(slot->once, [&] {
+    if (!f.frame)
+      throw std::invalid_argument("tuning window: frame " + std::to_string(f.seq) + " kept no raw frame to detect with " +
+                                  keyText(key) + " (enable re-detection)");
+    VoParams d = p;
+    d.tau_a = f.floorTau();
+    d.akaze_octaves = key[0];
+    d.akaze_sublevels = key[1];
+    d.akaze_diffusivity = key[2];
+    const auto t0 = Clock::now();
+    auto feats = std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d));
+    const double ms = msSince(t0);
+    slot->features = std::move(feats);
+    std::lock_guard<std::mutex> lk(mu_);
+    ++stats_.detections;
+    stats_.detect_ms += ms;
+  });
+  return slot->features;
+}
+
+const DistanceTable& WindowEvaluator::table(int i, int j, const AkazeKey& key, const VoParams& p) const {
+  std::shared_ptr<TableSlot> slot;
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    auto& s = tables_[{i, j, key}];
+    if (!s) s = std::make_shared<TableSlot>();
+    slot = s;
+  }
+  std::call_once(slot->once, [&] {
+    const auto a = detection(i, key, p), b = detection(j, key, p);
+    const auto t0 = Clock::now();
+    auto t = std::make_shared<const DistanceTable>(*a, *b);
+    const double ms = msSince(t0);
+    slot->table = std::move(t);
+    std::lock_guard<std::mutex> lk(mu_);
+    ++stats_.tables;
+    stats_.tables_ms += ms;
+  });
+  return *slot->table;
+}
+
+int WindowEvaluator::missingDetections(const VoParams& p) const {
+  const AkazeKey key = akazeKey(p);
+  int n = 0;
+  std::lock_guard<std::mutex> lk(mu_);
+  for (int i = 0; i < frames(); ++i) {
+    const WindowFrame& f = frames_[i];
+    if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) continue;
+    auto it = dets_.find({i, key});
+    if (it == dets_.end() || !it->second->features) ++n;
+  }
+  return n;
+}
+
+WindowEvaluator::Stats WindowEvaluator::stats() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return stats_;
+}
+
+WindowScore WindowEvaluator::score(const VoParams& p_in) const {
+  if (std::string e = validate(p_in); !e.empty()) throw std::invalid_argument("candidate: " + e);
+  // Compare in float: selectByResponse thresholds in float, and the floor came from a float too.
+  if (static_cast<float>(p_in.tau_a) < static_cast<float>(floor_tau_))
+    throw std::invalid_argument("candidate tau_a = " + std::to_string(p_in.tau_a) + ": below the window's detection floor " +
+                                std::to_string(floor_tau_));
+  VoParams p = p_in;
+  p.detect_floor_tau = 0;  // processFeatures never detects; keep the candidate self-consistent
+  const AkazeKey key = akazeKey(p);
+  const int n = frames();
+
+  // Subsets of the floor detections for this tau_a, one per frame.
+  std::vector<FrameFeatures> sel(n);
+  for (int i = 0; i < n; ++i) sel[i] = selectByResponse(*detection(i, key, p), p.tau_a);
+
+  Odometry::Matcher matcher = [this, &key, &p](const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) {
+    return table(indexOf(ref.seq), indexOf(cur.seq), key, p).crossCheckMatch(ref, cur, max_hamming);
+  };
+
+  WindowScore s;
+  Odometry vo(cam_, p);
+  vo.setMatcher(matcher);
+  std::vector<Eigen::Isometry3d> T_w(n, Eigen::Isometry3d::Identity());
+  double res_sum = 0, kp_sum = 0, short_sum = 0;
+  long long surv_sum = 0;
+  for (int i = 0; i < n; ++i) {
+    const int with_depth = sel[i].size();
+    const FrameResult r = vo.processFeatures(sel[i]);  // copy: the direct pairs below need the subset again
+    T_w[i] = r.T_world_cur;
+    if (i == 0) continue;
+    kp_sum += with_depth;
+    const int surv = r.status == VoStatus::kSuccess ? r.n_loop2 : 0;
+    s.survivors.push_back(surv);
+    surv_sum += surv;
+    short_sum += std::max(0.0, 1.0 - surv / opt_.target_survivors);
+    if (r.status == VoStatus::kSuccess) {
+      ++s.tracked;
+      res_sum += std::min(1.0, r.residual_rms_m / opt_.residual_scale_m);
+    } else {
+      ++s.failed;
+    }
+  }
+  const int m = n - 1;
+  s.mean_survivors = static_cast<double>(surv_sum) / m;
+  s.shortfall = short_sum / m;
+  s.residual = s.tracked > 0 ? res_sum / s.tracked : 1.0;
+  s.cost = std::min(1.0, kp_sum / m / opt_.cost_keypoints);
+
+  if (opt_.kind == WindowFitness::kRpe) {
+    Trajectory est;
+    est.reserve(n);
+    for (int i = 0; i < n; ++i) est.push_back({1e-6 * static_cast<double>(frames_[i].utime), T_w[i]});
+    try {
+      const RpeResult rpe = computeRpeFrames(opt_.ground_truth, est, 1, opt_.max_dt_s, true);
+      s.rpe_trans_m = rpe.trans_rmse_m;
+      s.rpe_rot_deg = rpe.rot_rmse_deg;
+      s.fitness = rpe.trans_rmse_m + opt_.rpe_rot_weight * rpe.rot_rmse_deg;
+    } catch (const std::exception& e) {
+      s.fitness = std::numeric_limits<double>::infinity();
+      s.error = std::string("RPE over the window: ") + e.what();
+    }
+    return s;
+  }
+
+  // Chained vs direct motion over strides of L frames.
+  const int L = std::min(opt_.consistency_stride, m);
+  double cons_sum = 0;
+  Odometry direct(cam_, p);
+  direct.setMatcher(matcher);
+  for (int a = 0; a < m; a += L) {
+    const int b = std::min(a + L, m);
+    direct.reset();
+    direct.processFeatures(sel[a]);
+    const FrameResult r = direct.processFeatures(sel[b]);
+    ++s.direct_pairs;
+    if (r.status != VoStatus::kSuccess) {
+      ++s.direct_failed;
+      cons_sum += 1.0;
+      continue;
+    }
+    const Eigen::Isometry3d T_chain = T_w[a].inverse() * T_w[b];
+    const Eigen::Isometry3d E = r.T_ref_cur.inverse() * T_chain;
+    const double e = E.translation().norm() / opt_.consistency_t_m + rotationAngleDeg(E.rotation()) / opt_.consistency_deg;
+    cons_sum += std::min(1.0, e);
+  }
+  s.consistency = cons_sum / s.direct_pairs;
+  s.fitness = opt_.w_shortfall * s.shortfall + opt_.w_residual * s.residual + opt_.w_consistency * s.consistency +
+              opt_.w_cost * s.cost;
+  return s;
+}
+
+}  // namespace rgbdvo
