@@ -57,7 +57,7 @@ struct RunConfig {
   bool online_tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
   std::string online_fitness = "self"; ///< self (self-supervised) | rpe (needs ground truth)
   double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
-  int online_nice = 5;                 ///< niceness of the tuner threads (Linux)
+  int online_nice = 0;                 ///< niceness of the tuner threads (Linux)
 };
 
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.

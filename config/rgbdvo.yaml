@@ -27,4 +27,4 @@ online_tuner:
   tune_ransac: false            # also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
   fitness: self                 # self (self-supervised) | rpe (window RPE; needs ground truth)
   target_survivors: 250         # survivors a frame should keep (the fitness' shortfall term)
-  nice: 5                       # niceness of the tuner threads (Linux; the VO thread wins a shared core)
+  nice: 0                       # niceness of the tuner threads (Linux; > 0 lets the VO win a shared core)

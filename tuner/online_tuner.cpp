@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
+#include <ctime>
 #include <sstream>
 #include <stdexcept>
 
@@ -48,10 +49,10 @@ std::array<double, 5> thetaOf(const VoParams& p) {
   return t;
 }
 
+// Equal on the searched dimensions, compared in normalised coordinates (the log mapping of
+// tau_a does not round-trip bit for bit).
 bool sameOnDims(const SearchSpace& space, const VoParams& a, const VoParams& b) {
-  for (const auto& d : space.dimensions())
-    if (getParam(a, *d.spec) != getParam(b, *d.spec)) return false;
-  return true;
+  return (space.fromParams(a) - space.fromParams(b)).cwiseAbs().maxCoeff() < 1e-9;
 }
 
 // The job's batch objective: scores candidates on the window, inline or on the evaluation pool,
@@ -256,11 +257,14 @@ OnlineTuner::OnlineTuner(const CameraIntrinsics& camera, const VoParams& offline
                          ApplyFn apply, PublishFn publish)
     : camera_(camera), offline_best_(offline_best), opt_(std::move(options)), apply_(std::move(apply)),
       publish_(std::move(publish)), window_(static_cast<size_t>(std::max(2, opt_.window))) {
+  opt_.fitness.demanding_below = opt_.trigger_survivors;
   if (std::string e = opt_.validate(); !e.empty()) throw std::invalid_argument("online_tuner: " + e);
   if (std::string e = validate(offline_best_); !e.empty()) throw std::invalid_argument("online_tuner: off-line parameters: " + e);
   if (std::string e = camera_.validate(); !e.empty()) throw std::invalid_argument("online_tuner: camera: " + e);
   if (!apply_ || !publish_) throw std::invalid_argument("online_tuner: apply and publish callbacks are required");
-  job_pool_ = std::make_unique<ThreadPool>(1, 1);
+  // Queue of 2: a job can wait behind one prewarm task (never behind more: see onFrame).
+  job_pool_ = std::make_unique<ThreadPool>(1, 2);
+  table_cache_ = std::make_shared<TableCache>(static_cast<size_t>(3 * opt_.window + 4));
   if (opt_.threads > 1) eval_pool_ = std::make_unique<ThreadPool>(opt_.threads, std::max(1, opt_.particles));
   recent_frame_ms_.reserve(30);
 }
@@ -320,6 +324,13 @@ SearchSpace OnlineTuner::searchSpace(double floor_tau) const {
   return SearchSpace(names, lo, hi);
 }
 
+void OnlineTuner::addPreviousBest(const VoParams& p) {
+  if (std::string e = validate(p); !e.empty()) throw std::invalid_argument("previous best: " + e);
+  std::lock_guard<std::mutex> lk(mu_);
+  previous_bests_.insert(previous_bests_.begin(), p);
+  if (previous_bests_.size() > 64) previous_bests_.resize(64);
+}
+
 std::vector<Seed> OnlineTuner::buildSeeds(const SearchSpace& space, const VoParams& in_force,
                                           double fitness_in_force) const {
   std::vector<VoParams> prev;
@@ -349,9 +360,31 @@ std::vector<Seed> OnlineTuner::buildSeeds(const SearchSpace& space, const VoPara
   return seeds;
 }
 
+namespace {
+double threadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
+}
+}  // namespace
+
 void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatures> detection, const Frame& frame,
                           const VoParams& in_force) {
   const auto now = Clock::now();
+  const double cpu0 = threadCpuMs();
+  // Timing of this call, recorded on every return path.
+  struct HookTimer {
+    OnlineTuner* t;
+    Clock::time_point t0;
+    double cpu0;
+    ~HookTimer() {
+      const double wall = msBetween(t0, Clock::now()), cpu = threadCpuMs() - cpu0;
+      std::lock_guard<std::mutex> lk(t->mu_);
+      t->counters_.hook_max_ms = std::max(t->counters_.hook_max_ms, wall);
+      t->counters_.hook_max_cpu_ms = std::max(t->counters_.hook_max_cpu_ms, cpu);
+      t->counters_.hook_total_cpu_ms += cpu;
+    }
+  } timer{this, now, cpu0};
   WindowFrame wf;
   wf.seq = r.seq;
   wf.utime = r.utime;
@@ -363,8 +396,29 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.status = r.status;
   wf.survivors = r.survivors();
   wf.params_version = r.params_version;
+  if (opt_.prewarm_tables && wf.detection && prev_frame_.detection && !running_.load() && !shut_.load() &&
+      job_pool_->queued() == 0 && wf.akaze_octaves == prev_frame_.akaze_octaves &&
+      wf.akaze_sublevels == prev_frame_.akaze_sublevels && wf.akaze_diffusivity == prev_frame_.akaze_diffusivity) {
+    // Copies of two shared pointers and a few numbers; the table is built on the tuner's thread.
+    auto a = prev_frame_.detection, b = wf.detection;
+    const uint64_t sa = prev_frame_.seq, sb = wf.seq;
+    const AkazeKey key{wf.akaze_octaves, wf.akaze_sublevels, wf.akaze_diffusivity};
+    const int cap = opt_.fitness.max_keypoints;
+    auto cache = table_cache_;
+    const int nice = opt_.nice;
+    job_pool_->trySubmit([this, a, b, sa, sb, key, cap, cache, nice] {
+      lowerThreadPriority(nice);
+      if (cancel_.load() || cache->find(sa, sb, key, cap)) return;
+      auto t = std::make_shared<const DistanceTable>(*strongest(a, cap), *strongest(b, cap));
+      cache->put(sa, sb, key, cap, std::move(t));
+      std::lock_guard<std::mutex> lk(mu_);
+      ++counters_.prewarmed;
+    });
+  }
+  if (wf.detection) prev_frame_ = wf;
   window_.push(std::move(wf));
 
+  latest_utime_.store(r.utime);
   std::unique_lock<std::mutex> lk(mu_);
   ++counters_.frames;
   if (recent_frame_ms_.size() < 30) recent_frame_ms_.push_back(r.times.total);
@@ -387,7 +441,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     ++counters_.skipped_busy;
     return;
   }
-  if (now < cooldown_until_) {
+  if (r.utime < cooldown_until_utime_) {
     ++counters_.skipped_cooldown;
     return;
   }
@@ -477,7 +531,7 @@ void OnlineTuner::runJob(const Job& job) {
   std::optional<VoParams> to_apply;
   try {
     if (opt_.job_probe) opt_.job_probe(job.id);
-    WindowEvaluator ev(job.window, camera_, opt_.fitness);
+    WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
     const SearchSpace space = searchSpace(ev.floorTau());
     const VoParams base = job.in_force;
 
@@ -497,7 +551,11 @@ void OnlineTuner::runJob(const Job& job) {
 
     double detect_ms = 0;
     for (const auto& f : job.window) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
-    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, rec.before_eval_ms, detect_ms, opt_.nice);
+    // First guess of a candidate's time: the scoring above without the tables it built (later
+    // candidates reuse them), with a margin; replaced by measured times after the first candidate.
+    const WindowEvaluator::Stats st0 = ev.stats();
+    const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
+    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, first_estimate_ms, detect_ms, opt_.nice);
 
     PsoOptions pso;
     pso.particles = opt_.particles;
@@ -507,8 +565,11 @@ void OnlineTuner::runJob(const Job& job) {
     pso.common.seeds = buildSeeds(space, job.in_force, f_before);
     const double left_s = std::chrono::duration<double>(search_end - Clock::now()).count();
     pso.common.budget.max_seconds = std::max(1e-6, left_s);
+    for (const auto& sd : pso.common.seeds) rec.seeds_reused += sd.fitness.has_value();
     double published_best = f_before;
     pso.common.on_iteration = [&](const IterationInfo& info) {
+      if (info.iteration == 0 && info.population)
+        for (const auto& x : *info.population) rec.initial_swarm.push_back(space.apply(base, x));
       if (info.best_fitness < published_best) {
         published_best = info.best_fitness;
         TuningEvent nb = eventBase(job, TuningEvent::Kind::kNewBest, space.apply(base, info.best_x));
@@ -527,6 +588,8 @@ void OnlineTuner::runJob(const Job& job) {
     rec.redetections = st.detections;
     rec.redetect_ms = st.detect_ms;
     rec.tables_ms = st.tables_ms;
+    rec.tables_built = st.tables;
+    rec.tables_cached = st.cached_tables;
     if (cancel_.load()) throw std::runtime_error("shutdown: job stopped, nothing applied");
 
     const bool better = std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
@@ -534,7 +597,12 @@ void OnlineTuner::runJob(const Job& job) {
     std::ostringstream msg;
     msg << toString(res.stop) << ", " << res.iterations << " iterations";
     if (rec.skipped > 0) msg << ", " << rec.skipped << " candidates skipped at the deadline";
-    if (better) {
+    if (better && !opt_.apply) {
+      rec.theta_new = space.apply(base, res.best_x);
+      rec.survivors_after = objective.bestScore().mean_survivors;
+      rec.fitness_after = res.best_fitness;
+      msg << "; dry run: best not applied";
+    } else if (better) {
       const VoParams theta = space.apply(base, res.best_x);
       if (std::string e = validate(theta); !e.empty()) throw std::runtime_error("best candidate invalid: " + e);
       to_apply = theta;
@@ -600,7 +668,7 @@ void OnlineTuner::storeRecord(JobRecord rec) {
 
 void OnlineTuner::endJob() {
   std::lock_guard<std::mutex> lk(mu_);
-  cooldown_until_ = Clock::now() + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(opt_.cooldown_s));
+  cooldown_until_utime_ = latest_utime_.load() + static_cast<int64_t>(std::llround(opt_.cooldown_s * 1e6));
   --active_jobs_;
   running_.store(false);
 }

@@ -67,7 +67,10 @@ struct OnlineTunerOptions {
   int window = 10;              ///< frames kept for a job (>= 2)
   int min_window = 4;           ///< a job needs at least this many frames in the window (>= 2)
   double budget_ms = 1000;      ///< trigger to applied, milliseconds (> 0)
-  double cooldown_s = 2.0;      ///< no trigger is taken until this long after the last job ended, seconds
+  /// No trigger is taken until this long after the last job ended, seconds of stream time (frame
+  /// utimes: the wall clock for a live camera; for a replay, recorded time, so the frames
+  /// between jobs do not depend on how fast this machine replays).
+  double cooldown_s = 2.0;
   int threads = 1;              ///< threads evaluating candidates (>= 1; 1 = inline on the job thread)
   int particles = 12;
   int iterations = 5;           ///< PSO iterations after the initial swarm
@@ -80,11 +83,19 @@ struct OnlineTunerOptions {
   int max_previous_bests = 11;  ///< seeds from earlier jobs (paper: 11), at most particles - 1
   double min_gain = 0;          ///< apply only when best < fitness_before - min_gain
   uint64_t seed = 1;            ///< PSO seed of job k is seed + k
-  int nice = 5;                 ///< niceness of the tuner's threads (Linux; 0 = unchanged)
+  int nice = 0;                 ///< niceness of the tuner's threads (Linux; 0 = unchanged, see README_online.md)
   /// Extra wait reserved for the swap: the VO applies new parameters before its next frame.
   /// < 0: estimate from recent frame times (p90 of the last 30), else this many milliseconds.
   double swap_reserve_ms = -1;
+  /// The window fitness; its demanding_below is set to trigger_survivors by the tuner.
   FitnessOptions fitness;
+  /// Between jobs, build each new frame's distance table to the previous frame on the tuner's
+  /// thread (one table per frame, a few milliseconds), so that a job starts with its window's
+  /// consecutive tables ready instead of spending most of its budget on them.
+  bool prewarm_tables = true;
+  /// false = dry run: jobs run and publish their events, but nothing is handed to the VO (to
+  /// watch what the tuner would do, and to measure its load on unchanged parameters).
+  bool apply = true;
 
   /// Test instrumentation: called on the job thread right after STARTED (may sleep or throw).
   std::function<void(int64_t job_id)> job_probe;
@@ -118,9 +129,12 @@ struct JobRecord {
   bool aborted = false;
   std::string message;             ///< stop reason or abort reason
   int redetections = 0;            ///< AKAZE runs for other knob values
+  int tables_built = 0, tables_cached = 0;  ///< distance tables the job built / found prewarmed
   double redetect_ms = 0, tables_ms = 0;
   double before_eval_ms = 0;       ///< scoring the parameters in force (builds the caches)
   int expected_version = -1;       ///< params_version the applied set gets
+  std::vector<VoParams> initial_swarm;  ///< the PSO's particles before the first move, in particle order
+  int seeds_reused = 0;            ///< seeds not evaluated again (equal to the parameters in force)
   std::chrono::steady_clock::time_point trigger_time;  ///< when the hook saw the triggering frame
 };
 
@@ -159,6 +173,10 @@ class OnlineTuner {
     uint64_t skipped_window = 0;  ///< too few frames in the window
     uint64_t applied = 0;         ///< jobs that applied new parameters
     uint64_t aborted = 0;
+    uint64_t prewarmed = 0;       ///< distance tables built ahead of jobs
+    double hook_max_ms = 0;       ///< slowest onFrame, wall clock (includes preemption)
+    double hook_max_cpu_ms = 0;   ///< slowest onFrame in CPU time of the VO thread
+    double hook_total_cpu_ms = 0; ///< all onFrame calls, CPU time
     int peak_jobs = 0;            ///< most jobs running at once (must stay 1)
   };
   Counters counters() const;
@@ -171,6 +189,9 @@ class OnlineTuner {
   const OnlineTunerOptions& options() const { return opt_; }
   /// The search space of a job whose window floor is `floor_tau`.
   SearchSpace searchSpace(double floor_tau) const;
+  /// Adds a best from elsewhere (e.g. an earlier run) as the most recent earlier best: it seeds
+  /// the next jobs' particles after particle 0. Throws std::invalid_argument when invalid.
+  void addPreviousBest(const VoParams& p);
   /// Seeds of a job (exposed for tests): particle 0 = off-line best, then earlier bests, each
   /// with Seed::fitness = `fitness_in_force` when it equals `in_force` on the searched dims.
   std::vector<Seed> buildSeeds(const SearchSpace& space, const VoParams& in_force, double fitness_in_force) const;
@@ -198,15 +219,18 @@ class OnlineTuner {
   PublishFn publish_;
   FrameWindow window_;
   std::unique_ptr<ThreadPool> job_pool_, eval_pool_;
+  std::shared_ptr<TableCache> table_cache_;
+  WindowFrame prev_frame_;  // VO thread only: the last frame pushed (for prewarming)
 
   std::atomic<bool> running_{false};
   std::atomic<bool> cancel_{false};
   std::atomic<bool> shut_{false};
   std::atomic<int> active_jobs_{0};
+  std::atomic<int64_t> latest_utime_{0};  // utime of the latest frame the hook saw
 
   mutable std::mutex mu_;  // everything below
   Counters counters_;
-  std::chrono::steady_clock::time_point cooldown_until_{};
+  int64_t cooldown_until_utime_ = 0;  // stream time: frames before it do not trigger
   std::vector<JobRecord> jobs_;
   std::vector<VoParams> previous_bests_;  // most recent first
   std::map<int, std::pair<uint64_t, VoParams>> versions_;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <functional>
 #include <sstream>
 #include <stdexcept>
 
@@ -49,16 +50,64 @@ std::string FitnessOptions::validate() const {
       !nonneg("w_consistency", w_consistency) || !nonneg("w_cost", w_cost) ||
       !nonneg("rpe_rot_weight", rpe_rot_weight))
     return os.str();
+  if (max_keypoints < 0) return "max_keypoints = " + std::to_string(max_keypoints) + ": must be >= 0";
   if (consistency_stride < 1) return "consistency_stride = " + std::to_string(consistency_stride) + ": must be >= 1";
   if (kind == WindowFitness::kRpe && ground_truth.size() < 3)
     return "fitness rpe needs a ground-truth trajectory (have " + std::to_string(ground_truth.size()) + " poses)";
   return {};
 }
 
+std::shared_ptr<const FrameFeatures> strongest(const std::shared_ptr<const FrameFeatures>& all, int k) {
+  if (!all || k <= 0 || all->size() <= k) return all;
+  std::vector<float> r;
+  r.reserve(all->size());
+  for (const auto& kp : all->keypoints) r.push_back(kp.response);
+  std::nth_element(r.begin(), r.begin() + (k - 1), r.end(), std::greater<float>());
+  FrameFeatures f = selectByResponse(*all, r[k - 1]);
+  for (int i = 0; i < f.size(); ++i) f.source_index[i] = i;
+  f.tau_a = all->tau_a;  // still "detected at the floor"; the cap is the evaluator's business
+  f.detected_response = all->detected_response;
+  f.n_detected = all->n_detected;
+  f.detect_ms = all->detect_ms;
+  f.depth_ms = all->depth_ms;
+  return std::make_shared<const FrameFeatures>(std::move(f));
+}
+
 AkazeKey akazeKey(const VoParams& p) { return {p.akaze_octaves, p.akaze_sublevels, p.akaze_diffusivity}; }
 
-WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt)
-    : frames_(std::move(frames)), cam_(cam), opt_(std::move(opt)) {
+std::shared_ptr<const DistanceTable> TableCache::find(uint64_t seq_a, uint64_t seq_b, const AkazeKey& key, int cap) const {
+  std::lock_guard<std::mutex> lk(mu_);
+  auto it = tables_.find(Key{seq_a, seq_b, key, cap});
+  if (it == tables_.end()) return nullptr;
+  ++hits_;
+  return it->second;
+}
+
+void TableCache::put(uint64_t seq_a, uint64_t seq_b, const AkazeKey& key, int cap, std::shared_ptr<const DistanceTable> t) {
+  std::lock_guard<std::mutex> lk(mu_);
+  tables_[Key{seq_a, seq_b, key, cap}] = std::move(t);
+  while (tables_.size() > capacity_) {
+    // Evict the pair whose newer frame is oldest.
+    auto oldest = tables_.begin();
+    for (auto it = tables_.begin(); it != tables_.end(); ++it)
+      if (std::get<1>(it->first) < std::get<1>(oldest->first)) oldest = it;
+    tables_.erase(oldest);
+  }
+}
+
+size_t TableCache::size() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return tables_.size();
+}
+
+uint64_t TableCache::hits() const {
+  std::lock_guard<std::mutex> lk(mu_);
+  return hits_;
+}
+
+WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt,
+                                 std::shared_ptr<TableCache> cache)
+    : frames_(std::move(frames)), cam_(cam), opt_(std::move(opt)), cache_(std::move(cache)) {
   if (frames_.size() < 2)
     throw std::invalid_argument("tuning window has " + std::to_string(frames_.size()) + " frames: need at least 2");
   if (std::string e = opt_.validate(); !e.empty()) throw std::invalid_argument("on-line fitness: " + e);
@@ -69,6 +118,7 @@ WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIn
     if (i > 0 && f.seq <= frames_[i - 1].seq) throw std::invalid_argument("tuning window: frames not in increasing seq");
     floor_tau_ = std::max(floor_tau_, f.floorTau());
     if (!f.frame) can_redetect_ = false;
+    live_.push_back(strongest(f.detection, opt_.max_keypoints));
   }
 }
 
@@ -83,7 +133,7 @@ int WindowEvaluator::indexOf(uint64_t seq) const {
 
 std::shared_ptr<const FrameFeatures> WindowEvaluator::detection(int i, const AkazeKey& key, const VoParams& p) const {
   const WindowFrame& f = frames_[i];
-  if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) return f.detection;
+  if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) return live_[i];
   std::shared_ptr<DetSlot> slot;
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -101,7 +151,7 @@ std::shared_ptr<const FrameFeatures> WindowEvaluator::detection(int i, const Aka
     d.akaze_sublevels = key[1];
     d.akaze_diffusivity = key[2];
     const auto t0 = Clock::now();
-    auto feats = std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d));
+    auto feats = strongest(std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d)), opt_.max_keypoints);
     const double ms = msSince(t0);
     slot->features = std::move(feats);
     std::lock_guard<std::mutex> lk(mu_);
@@ -120,10 +170,22 @@ const DistanceTable& WindowEvaluator::table(int i, int j, const AkazeKey& key, c
     slot = s;
   }
   std::call_once(slot->once, [&] {
+    const WindowFrame &fa = frames_[i], &fb = frames_[j];
+    const bool live = key == AkazeKey{fa.akaze_octaves, fa.akaze_sublevels, fa.akaze_diffusivity} &&
+                      key == AkazeKey{fb.akaze_octaves, fb.akaze_sublevels, fb.akaze_diffusivity};
+    if (live && cache_) {
+      if (auto t = cache_->find(fa.seq, fb.seq, key, opt_.max_keypoints)) {
+        slot->table = std::move(t);
+        std::lock_guard<std::mutex> lk(mu_);
+        ++stats_.cached_tables;
+        return;
+      }
+    }
     const auto a = detection(i, key, p), b = detection(j, key, p);
     const auto t0 = Clock::now();
     auto t = std::make_shared<const DistanceTable>(*a, *b);
     const double ms = msSince(t0);
+    if (live && cache_) cache_->put(fa.seq, fb.seq, key, opt_.max_keypoints, t);
     slot->table = std::move(t);
     std::lock_guard<std::mutex> lk(mu_);
     ++stats_.tables;
@@ -173,7 +235,8 @@ WindowScore WindowEvaluator::score(const VoParams& p_in) const {
   Odometry vo(cam_, p);
   vo.setMatcher(matcher);
   std::vector<Eigen::Isometry3d> T_w(n, Eigen::Isometry3d::Identity());
-  double res_sum = 0, kp_sum = 0, short_sum = 0;
+  double res_sum = 0, kp_sum = 0, short_sum = 0, short_all = 0;
+  int n_demanding = 0;
   long long surv_sum = 0;
   for (int i = 0; i < n; ++i) {
     const int with_depth = sel[i].size();
@@ -184,7 +247,12 @@ WindowScore WindowEvaluator::score(const VoParams& p_in) const {
     const int surv = r.status == VoStatus::kSuccess ? r.n_loop2 : 0;
     s.survivors.push_back(surv);
     surv_sum += surv;
-    short_sum += std::max(0.0, 1.0 - surv / opt_.target_survivors);
+    const double sf = std::max(0.0, 1.0 - surv / opt_.target_survivors);
+    short_all += sf;
+    if (frames_[i].survivors < opt_.demanding_below) {
+      short_sum += sf;
+      ++n_demanding;
+    }
     if (r.status == VoStatus::kSuccess) {
       ++s.tracked;
       res_sum += std::min(1.0, r.residual_rms_m / opt_.residual_scale_m);
@@ -194,7 +262,7 @@ WindowScore WindowEvaluator::score(const VoParams& p_in) const {
   }
   const int m = n - 1;
   s.mean_survivors = static_cast<double>(surv_sum) / m;
-  s.shortfall = short_sum / m;
+  s.shortfall = n_demanding > 0 ? short_sum / n_demanding : short_all / m;
   s.residual = s.tracked > 0 ? res_sum / s.tracked : 1.0;
   s.cost = std::min(1.0, kp_sum / m / opt_.cost_keypoints);
 

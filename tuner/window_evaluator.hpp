@@ -14,7 +14,10 @@
 ///
 ///  kSelfSupervised (default; needs no ground truth):
 ///    F = w_s * S + w_r * R + w_c * C + w_k * K, every term in [0, 1]:
-///    S = mean_i max(0, 1 - s_i / N*)                          survivor shortfall (paper: N* = 250)
+///    S = mean_{i in D} max(0, 1 - s_i / N*)                   survivor shortfall (paper: N* = 250)
+///        over the demanding frames D: those whose live survivors were below `demanding_below`
+///        (the trigger; the paper tuned "to retrieve a satisfying number of keypoints in those
+///        demanding frames"), or all tracked frames when none was (or demanding_below = 0)
 ///    R = mean_{i ok} min(1, rms_i / r0)                        final-Kabsch residual RMS (1 if none ok)
 ///    C = mean_(a,b) min(1, |t(E_ab)| / t0 + angle(E_ab) / a0), E_ab = (T^direct_ab)^-1 T^chain_ab
 ///        chained vs direct motion: (a, b) = (0, L), (L, 2L), ... (last b = n-1), L = consistency
@@ -55,6 +58,7 @@ struct FitnessOptions {
   WindowFitness kind = WindowFitness::kSelfSupervised;
   double target_survivors = 250;   ///< N*, survivors of both RANSAC loops a frame should keep
   double w_shortfall = 1.0;
+  int demanding_below = 0;         ///< frames with fewer live survivors make up D (0 = all frames)
   double w_residual = 0.25;
   double residual_scale_m = 0.01;  ///< r0, metres
   double w_consistency = 0.5;
@@ -67,10 +71,20 @@ struct FitnessOptions {
   Trajectory ground_truth;         ///< camera-to-world, seconds (TUM)
   double max_dt_s = 0.02;          ///< ground-truth association tolerance, seconds
   double rpe_rot_weight = 0;       ///< metres per degree of rotational RPE added to the fitness
+  /// Per frame, at most this many floor keypoints (the strongest by response) take part
+  /// (0 = all). Matching tables cost O(n^2): a textured frame detected at a low floor holds
+  /// thousands, while the low-texture frames the tuner is for hold few. A candidate whose tau_A
+  /// is below a capped frame's K-th response sees that frame's K strongest keypoints.
+  int max_keypoints = 1000;
 
   /// Empty when valid, else "field = value: rule".
   std::string validate() const;
 };
+
+/// The `k` strongest keypoints of `all` (ties at the k-th response kept), as a fresh set:
+/// source_index is the identity, so selectByResponse and DistanceTable work on it as on a
+/// detection. Returns `all` itself when it holds at most k (or k <= 0).
+std::shared_ptr<const FrameFeatures> strongest(const std::shared_ptr<const FrameFeatures>& all, int k);
 
 /// A candidate's score and its parts (for events, tests and the benchmark).
 struct WindowScore {
@@ -89,11 +103,34 @@ struct WindowScore {
 using AkazeKey = std::array<int, 3>;  ///< octaves, sublevels, diffusivity
 AkazeKey akazeKey(const VoParams& p);
 
+/// Distance tables between consecutive live frames, built ahead of a job (between jobs, on the
+/// tuner's thread) and shared by every job whose window holds the pair. Keyed by the two
+/// frames' seq; valid for the live AKAZE settings and the evaluator's max_keypoints cap with
+/// which they were built (`cap`). Thread-safe; keeps the newest `capacity` tables.
+class TableCache {
+ public:
+  explicit TableCache(size_t capacity = 32) : capacity_(capacity) {}
+  std::shared_ptr<const DistanceTable> find(uint64_t seq_a, uint64_t seq_b, const AkazeKey& key, int cap) const;
+  void put(uint64_t seq_a, uint64_t seq_b, const AkazeKey& key, int cap, std::shared_ptr<const DistanceTable> t);
+  size_t size() const;
+  uint64_t hits() const;
+
+ private:
+  using Key = std::tuple<uint64_t, uint64_t, AkazeKey, int>;
+  const size_t capacity_;
+  mutable std::mutex mu_;
+  std::map<Key, std::shared_ptr<const DistanceTable>> tables_;
+  mutable uint64_t hits_ = 0;
+};
+
 class WindowEvaluator {
  public:
   /// `frames`: a window snapshot, oldest first, at least 2 frames, each with a detection.
   /// Throws std::invalid_argument otherwise, or when `opt` is invalid.
-  WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt);
+  /// `cache`, when given, is looked up (and filled) for tables between frames at their own live
+  /// AKAZE settings.
+  WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt,
+                  std::shared_ptr<TableCache> cache = nullptr);
 
   /// Lowest tau_A a candidate may have: the highest detection floor among the frames.
   double floorTau() const { return floor_tau_; }
@@ -116,6 +153,7 @@ class WindowEvaluator {
     double detect_ms = 0;    ///< their total time
     int tables = 0;          ///< distance tables built
     double tables_ms = 0;    ///< their total time
+    int cached_tables = 0;   ///< tables taken from the TableCache
   };
   Stats stats() const;
 
@@ -133,6 +171,8 @@ class WindowEvaluator {
   int indexOf(uint64_t seq) const;
 
   std::vector<WindowFrame> frames_;
+  std::vector<std::shared_ptr<const FrameFeatures>> live_;  // frames_[i].detection, capped
+  std::shared_ptr<TableCache> cache_;
   CameraIntrinsics cam_;
   FitnessOptions opt_;
   double floor_tau_ = 0;

@@ -1,0 +1,496 @@
+// The on-line tuner: its window evaluator against the live VO, seeding order, one job at a
+// time, the swap only between frames, aborted jobs, shutdown, the trigger's cooldown.
+//
+// Frames are rendered here (a textured plane seen by a camera translating parallel to it, depth
+// constant by construction), so the tests need no data folder; `contrast` scales the texture's
+// deviation from grey: low contrast is the low-texture case (AKAZE responses scale with the
+// square of the contrast), where few keypoints pass the default tau_A and the tuner must lower it.
+#include "core/features.hpp"
+#include "core/odometry.hpp"
+#include "tools/app/online_hook.hpp"
+#include "tools/app/runtime.hpp"
+#include "tuner/online_tuner.hpp"
+#include "tuner/window.hpp"
+#include "tuner/window_evaluator.hpp"
+#include "test_support.hpp"
+
+#include <opencv2/imgproc.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <mutex>
+#include <random>
+#include <thread>
+
+using namespace rgbdvo;
+
+namespace {
+
+CameraIntrinsics smallCamera() {
+  CameraIntrinsics c;
+  c.fx = c.fy = 262.5;
+  c.cx = 159.5;
+  c.cy = 119.5;
+  c.width = 320;
+  c.height = 240;
+  c.depth_scale = 5000;
+  return c;
+}
+
+constexpr double kPlaneDepthM = 1.5;
+
+// A blob texture: blurred noise plus random discs, values around 128.
+cv::Mat makeTexture(uint64_t seed) {
+  cv::Mat noise(480, 640, CV_32F);
+  cv::RNG rng(seed);
+  rng.fill(noise, cv::RNG::NORMAL, 0, 1);
+  cv::GaussianBlur(noise, noise, cv::Size(0, 0), 1.5);
+  cv::normalize(noise, noise, -110, 110, cv::NORM_MINMAX);
+  for (int k = 0; k < 150; ++k)
+    cv::circle(noise, cv::Point(rng.uniform(0, 640), rng.uniform(0, 480)), rng.uniform(3, 12),
+               cv::Scalar(rng.uniform(-110, 110)), cv::FILLED, cv::LINE_AA);
+  return noise;  // deviation from grey
+}
+
+// Frame i of the stream: the camera moves 4 mm to the right per frame (image content shifts
+// left by fx * 0.004 / Z pixels); frames with seq in [dark_from, dark_to) have `low` contrast.
+struct PlaneStream {
+  cv::Mat texture = makeTexture(7);
+  CameraIntrinsics cam = smallCamera();
+  double contrast = 1.0, low = 0.4;
+  int dark_from = 1 << 30, dark_to = 1 << 30;
+
+  Frame frame(int i) const {
+    const double shift_px = cam.fx * 0.004 * i / kPlaneDepthM;
+    const double c = (i >= dark_from && i < dark_to) ? low : contrast;
+    cv::Mat m = (cv::Mat_<double>(2, 3) << 1, 0, -(40 + shift_px), 0, 1, -40);
+    cv::Mat dev;
+    cv::warpAffine(texture, dev, m, cv::Size(cam.width, cam.height), cv::INTER_LINEAR, cv::BORDER_REFLECT);
+    cv::Mat gray;
+    dev.convertTo(gray, CV_8U, c, 128);
+    Frame f;
+    f.seq = static_cast<uint64_t>(i);
+    f.utime = 1'000'000 + 33'333LL * i;
+    cv::cvtColor(gray, f.rgb, cv::COLOR_GRAY2BGR);
+    f.depth = cv::Mat(cam.height, cam.width, CV_16UC1, cv::Scalar(static_cast<int>(kPlaneDepthM * cam.depth_scale)));
+    return f;
+  }
+};
+
+class StreamSource : public FrameSource {
+ public:
+  StreamSource(const PlaneStream& s, int n) : s_(s), n_(n) {}
+  SourceItem next() override {
+    SourceItem it;
+    if (i_ >= n_) return it;
+    it.kind = SourceItem::Kind::kFrame;
+    it.frame = s_.frame(i_++);
+    return it;
+  }
+  CameraIntrinsics camera() const override { return s_.cam; }
+  std::string describe() const override { return "plane stream"; }
+
+ private:
+  const PlaneStream& s_;
+  int n_;
+  int i_ = 0;
+};
+
+VoParams testParams() {
+  VoParams p;  // manual: tau_a 0.002
+  p.min_depth_m = 0.3;
+  return p;
+}
+
+OnlineTunerOptions fastOptions() {
+  OnlineTunerOptions o;
+  o.window = 5;
+  o.min_window = 3;
+  o.particles = 4;
+  o.iterations = 1;
+  o.budget_ms = 60000;  // tests check behaviour, not speed: the deadline never cuts here
+  o.cooldown_s = 0;
+  o.tau_lo = 2e-4;
+  o.swap_reserve_ms = 0;
+  return o;
+}
+
+// Collects events (thread-safe) in publish order.
+struct EventLog {
+  std::mutex mu;
+  std::vector<TuningEvent> events;
+  void add(TuningEvent e) {
+    std::lock_guard<std::mutex> lk(mu);
+    events.push_back(std::move(e));
+  }
+  std::vector<TuningEvent> copy() {
+    std::lock_guard<std::mutex> lk(mu);
+    return events;
+  }
+};
+
+// Feeds a tuner directly (no runtime): frames processed by a live odometry, the hook called as
+// the runtime would; pending parameters are applied between frames as the runtime does.
+struct DirectLoop {
+  PlaneStream stream;
+  VoParams offline = testParams();
+  OnlineTunerOptions opt = fastOptions();
+  EventLog log;
+  std::mutex pending_mu;
+  std::shared_ptr<const VoParams> pending;
+  std::unique_ptr<Odometry> vo;
+  std::unique_ptr<OnlineTuner> tuner;
+
+  void start() {
+    vo = std::make_unique<Odometry>(stream.cam, withDetectionFloor(offline, opt));
+    tuner = std::make_unique<OnlineTuner>(
+        stream.cam, offline, opt,
+        [this](std::shared_ptr<const VoParams> p) {
+          std::lock_guard<std::mutex> lk(pending_mu);
+          pending = std::move(p);
+        },
+        [this](TuningEvent e) { log.add(std::move(e)); });
+  }
+  FrameResult step(int i) {
+    {
+      std::lock_guard<std::mutex> lk(pending_mu);
+      if (pending) vo->setParams(*pending);
+      pending.reset();
+    }
+    const Frame f = stream.frame(i);
+    const FrameResult r = vo->process(f);
+    tuner->onFrame(r, vo->lastDetection(), f, vo->params());
+    return r;
+  }
+  void waitIdle() {
+    for (int k = 0; k < 6000 && tuner->busy(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+};
+
+bool sameTheta(const VoParams& a, const VoParams& b) {
+  for (const auto& n : thetaNames())
+    if (getParam(a, *findParam(n)) != getParam(b, *findParam(n))) return false;
+  return true;
+}
+
+}  // namespace
+
+TEST_CASE("The rendered low-texture frames lose their survivors at the default tau_A and regain them lower", "[online]") {
+  // Guards the fixture: every test below relies on it.
+  PlaneStream s;
+  Odometry hi(s.cam, testParams());
+  VoParams lo_p = testParams();
+  lo_p.tau_a = 2e-4;
+  Odometry lo(s.cam, lo_p);
+  s.contrast = s.low;
+  int hi_surv = 0, lo_surv = 0;
+  for (int i = 0; i < 4; ++i) {
+    hi_surv = hi.process(s.frame(i)).survivors();
+    lo_surv = lo.process(s.frame(i)).survivors();
+  }
+  INFO("survivors at tau 0.002: " << hi_surv << ", at 2e-4: " << lo_surv);
+  CHECK(hi_surv < 50);
+  CHECK(lo_surv >= 50);
+}
+
+TEST_CASE("The window evaluator reproduces the live odometry's survivors for the parameters in force", "[online]") {
+  PlaneStream s;
+  s.dark_from = 3;  // frames 3.. low texture: some frames fail at the default tau_A
+  s.dark_to = 8;
+  const OnlineTunerOptions opt = fastOptions();
+  const VoParams live = withDetectionFloor(testParams(), opt);
+  Odometry vo(s.cam, live);
+  FrameWindow window(8);
+  std::vector<int> live_surv;
+  for (int i = 0; i < 8; ++i) {
+    const Frame f = s.frame(i);
+    const FrameResult r = vo.process(f);
+    WindowFrame w;
+    w.seq = r.seq;
+    w.utime = r.utime;
+    w.detection = vo.lastDetection();
+    window.push(w);
+    if (i > 0) live_surv.push_back(r.status == VoStatus::kSuccess ? r.n_loop2 : 0);
+  }
+  FitnessOptions fo;
+  fo.max_keypoints = 0;  // no cap: exact
+  WindowEvaluator ev(window.snapshot(), s.cam, fo);
+  REQUIRE(ev.frames() == 8);
+  CHECK(ev.floorTau() == Approx(opt.tau_lo));
+  const WindowScore sc = ev.score(live);
+  CHECK(sc.survivors == live_surv);
+  // A lower tau_A keeps more on the low-texture frames, from the same cache (no detection).
+  VoParams lower = live;
+  lower.tau_a = 3e-4;
+  const WindowScore sl = ev.score(lower);
+  CHECK(sl.mean_survivors > sc.mean_survivors);
+  CHECK(sl.shortfall < sc.shortfall);
+  CHECK(ev.stats().detections == 0);
+  SECTION("below the detection floor is refused") {
+    VoParams below = live;
+    below.tau_a = 1e-4;
+    CHECK_THROWS_AS(ev.score(below), std::invalid_argument);
+  }
+  SECTION("another AKAZE setting needs the raw frames") {
+    VoParams other = live;
+    other.akaze_sublevels = 3;
+    CHECK(ev.missingDetections(other) == 8);
+    CHECK_THROWS_AS(ev.score(other), std::invalid_argument);
+  }
+}
+
+TEST_CASE("strongest() keeps the k best responses as a fresh set", "[online]") {
+  PlaneStream s;
+  VoParams p = testParams();
+  p.tau_a = 2e-4;
+  auto all = std::make_shared<const FrameFeatures>(extractFeatures(s.frame(0), s.cam, p));
+  REQUIRE(all->size() > 60);
+  auto top = strongest(all, 50);
+  CHECK(top->size() >= 50);
+  CHECK(top->size() < all->size());
+  float min_top = 1e9f;
+  for (const auto& k : top->keypoints) min_top = std::min(min_top, k.response);
+  int above = 0;
+  for (const auto& k : all->keypoints) above += k.response >= min_top;
+  CHECK(above == top->size());
+  for (int i = 0; i < top->size(); ++i) CHECK(top->source_index[i] == i);
+  CHECK(strongest(all, 0) == all);
+  CHECK(strongest(all, all->size()) == all);
+}
+
+TEST_CASE("A job seeds particle 0 with the off-line best, then the bests of earlier jobs, most recent first", "[online]") {
+  DirectLoop L;
+  L.stream.contrast = L.stream.low;
+  L.opt.trigger_survivors = 100000;  // every tracked frame triggers
+  L.opt.particles = 6;
+  L.start();
+  // Bests carried over from an earlier run (oldest first), then what this run's jobs find.
+  VoParams a = L.offline, b = L.offline;
+  a.tau_a = 9e-4;
+  b.tau_a = 6e-4;
+  L.tuner->addPreviousBest(a);
+  L.tuner->addPreviousBest(b);
+  int i = 0;
+  for (; i < 40 && L.tuner->counters().launched < 2; ++i) {
+    L.step(i);
+    L.waitIdle();
+  }
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(jobs.size() >= 2);
+  REQUIRE(jobs[0].applied);  // low texture: a lower tau_A is far better than the off-line one
+  REQUIRE(jobs[0].theta_new.tau_a != Approx(L.offline.tau_a));
+  for (const auto& j : jobs) {
+    REQUIRE(static_cast<int>(j.initial_swarm.size()) == L.opt.particles);
+    CHECK(j.initial_swarm[0].tau_a == Approx(L.offline.tau_a).epsilon(1e-9));  // particle 0
+  }
+  // Job 1: particle 0 off-line, then b (most recent), then a; the rest random.
+  CHECK(jobs[0].initial_swarm[1].tau_a == Approx(b.tau_a).epsilon(1e-9));
+  CHECK(jobs[0].initial_swarm[2].tau_a == Approx(a.tau_a).epsilon(1e-9));
+  CHECK(jobs[0].seeds_reused == 1);  // the off-line best is in force: scored once, reused
+  // Job 2: job 1's best comes right after particle 0, then b, then a.
+  CHECK(jobs[1].initial_swarm[1].tau_a == Approx(jobs[0].theta_new.tau_a).epsilon(1e-9));
+  CHECK(jobs[1].initial_swarm[2].tau_a == Approx(b.tau_a).epsilon(1e-9));
+  CHECK(jobs[1].initial_swarm[3].tau_a == Approx(a.tau_a).epsilon(1e-9));
+  CHECK(jobs[1].seeds_reused == 1);  // job 1's best is in force now: not evaluated again
+  // The random particles are inside the box and differ from the seeds.
+  for (size_t k = 4; k < jobs[1].initial_swarm.size(); ++k) {
+    const double t = jobs[1].initial_swarm[k].tau_a;
+    CHECK(t >= L.opt.tau_lo * (1 - 1e-9));
+    CHECK(t <= L.opt.tau_hi * (1 + 1e-9));
+  }
+}
+
+TEST_CASE("At most one job runs at a time; triggers meanwhile are counted and ignored", "[online]") {
+  DirectLoop L;
+  L.opt.trigger_survivors = 100000;  // every tracked frame triggers
+  std::atomic<int> active{0}, peak{0};
+  L.opt.job_probe = [&](int64_t) {
+    const int a = ++active;
+    int p = peak.load();
+    while (a > p && !peak.compare_exchange_weak(p, a)) {
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(150));
+    --active;
+  };
+  L.start();
+  for (int i = 0; i < 14; ++i) L.step(i);
+  L.waitIdle();
+  L.tuner->shutdown();
+  const auto c = L.tuner->counters();
+  CHECK(peak.load() == 1);
+  CHECK(c.peak_jobs == 1);
+  CHECK(c.launched >= 1);
+  CHECK(c.skipped_busy >= 1);
+  CHECK(c.triggers == c.launched + c.skipped_busy + c.skipped_cooldown + c.skipped_window);
+  // Events of two jobs never interleave: STARTED k ... FINISHED/ABORTED k, then STARTED k+1.
+  int64_t open = 0;
+  int started = 0;
+  for (const auto& e : L.log.copy()) {
+    if (e.kind == TuningEvent::Kind::kStarted) {
+      CHECK(open == 0);
+      open = e.job_id;
+      ++started;
+    } else {
+      CHECK(e.job_id == open);
+      if (e.kind == TuningEvent::Kind::kFinished || e.kind == TuningEvent::Kind::kAborted) open = 0;
+    }
+  }
+  CHECK(open == 0);
+  CHECK(started == static_cast<int>(c.launched));
+}
+
+TEST_CASE("A job that throws publishes ABORTED, applies nothing, and the next job runs", "[online]") {
+  DirectLoop L;
+  L.stream.contrast = L.stream.low;
+  L.opt.job_probe = [](int64_t id) {
+    if (id == 1) throw std::runtime_error("injected failure in job 1");
+  };
+  L.start();
+  int i = 0;
+  for (; i < 40 && L.tuner->counters().launched < 2; ++i) {
+    L.step(i);
+    L.waitIdle();
+  }
+  L.step(i);  // the odometry goes on after the failed job
+  L.waitIdle();
+  const auto c = L.tuner->counters();
+  REQUIRE(c.launched >= 2);
+  CHECK(c.aborted == 1);
+  const auto jobs = L.tuner->jobs();
+  CHECK(jobs[0].aborted);
+  CHECK(!jobs[0].applied);
+  CHECK(jobs[0].message.find("injected failure in job 1") != std::string::npos);
+  CHECK(!jobs[1].aborted);
+  bool saw_abort = false;
+  for (const auto& e : L.log.copy())
+    if (e.kind == TuningEvent::Kind::kAborted && e.job_id == 1) {
+      saw_abort = true;
+      CHECK(e.message.find("injected failure") != std::string::npos);
+      CHECK(e.theta_new == e.theta_old);
+    }
+  CHECK(saw_abort);
+}
+
+TEST_CASE("Candidates that cannot be scored make the job keep the parameters in force", "[online]") {
+  DirectLoop L;
+  L.stream.contrast = L.stream.low;
+  L.opt.fitness.kind = WindowFitness::kRpe;
+  // Ground truth far from the stream's stamps: no window pose associates, every score is +inf.
+  L.opt.fitness.ground_truth = {{5000.0, Eigen::Isometry3d::Identity()},
+                                {5001.0, Eigen::Isometry3d::Identity()},
+                                {5002.0, Eigen::Isometry3d::Identity()}};
+  L.start();
+  for (int i = 0; i < 12 && L.tuner->counters().launched < 1; ++i) L.step(i);
+  L.waitIdle();
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(!jobs.empty());
+  CHECK(!jobs[0].aborted);
+  CHECK(!jobs[0].applied);
+  CHECK(std::isinf(jobs[0].fitness_before));
+  CHECK(jobs[0].message.find("RPE over the window") != std::string::npos);
+}
+
+TEST_CASE("Shutdown during a job publishes ABORTED and applies nothing", "[online]") {
+  DirectLoop L;
+  L.stream.contrast = L.stream.low;
+  std::atomic<bool> in_job{false};
+  L.opt.job_probe = [&](int64_t) {
+    in_job = true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  };
+  L.start();
+  for (int i = 0; i < 10 && !in_job.load(); ++i) L.step(i);
+  REQUIRE(in_job.load());
+  L.tuner->shutdown();
+  CHECK(!L.tuner->busy());
+  const auto c = L.tuner->counters();
+  CHECK(c.applied == 0);
+  CHECK(c.aborted == 1);
+  const auto ev = L.log.copy();
+  REQUIRE(!ev.empty());
+  CHECK(ev.back().kind == TuningEvent::Kind::kAborted);
+  CHECK(ev.back().message.find("shutdown") != std::string::npos);
+  // No trigger is taken after shutdown.
+  const uint64_t launched = c.launched;
+  L.step(20);
+  CHECK(L.tuner->counters().launched == launched);
+}
+
+TEST_CASE("The cooldown counts stream time from the end of the last job", "[online]") {
+  DirectLoop L;
+  L.stream.contrast = L.stream.low;
+  L.opt.cooldown_s = 0.3;  // 9 frames at 30 Hz
+  L.start();
+  for (int i = 0; i < 30; ++i) {
+    L.step(i);
+    L.waitIdle();  // the job ends before the next frame: its end is the current frame's utime
+  }
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(jobs.size() >= 2);
+  for (size_t k = 1; k < jobs.size(); ++k) {
+    // Job k-1 ended while frame trigger_seq(k-1) was the latest; the next may start 0.3 s later.
+    const int64_t gap_us = 33'333LL * static_cast<int64_t>(jobs[k].trigger_seq - jobs[k - 1].trigger_seq);
+    CHECK(gap_us >= 300'000);
+    CHECK(gap_us <= 300'000 + 33'334);
+  }
+  CHECK(L.tuner->counters().skipped_cooldown > 0);
+}
+
+TEST_CASE("In the runtime, new parameters take effect only between frames, and every version maps to its parameters", "[online]") {
+  PlaneStream s;
+  s.dark_from = 4;
+  s.dark_to = 1 << 30;
+  OnlineTunerOptions opt = fastOptions();
+  const VoParams offline = testParams();
+  Runtime rt(std::make_unique<StreamSource>(s, 26), s.cam, withDetectionFloor(offline, opt));
+  auto tuner = attachOnlineTuner(rt, offline, opt);
+  struct Seen {
+    int version, odo_version;
+    int n_with_depth, expected_with_depth;
+    bool params_match;
+  };
+  std::vector<Seen> seen;
+  OnlineTuner* t = tuner.get();
+  rt.addFrameHook([&](const FrameResult& r, const FrameFeatures*, const Frame&) {
+    Seen x;
+    x.version = r.params_version;
+    x.odo_version = rt.odometry().paramsVersion();
+    x.n_with_depth = r.n_with_depth;
+    const auto p = t->paramsForVersion(r.params_version);
+    x.params_match = p && sameTheta(*p, rt.odometry().params());
+    // The frame's keypoints are exactly the floor detection's at the tau_a its version names.
+    int expect = 0;
+    const float tau = p ? static_cast<float>(p->tau_a) : 0.f;
+    for (const auto& k : rt.odometry().lastDetection()->keypoints) expect += k.response >= tau;
+    x.expected_with_depth = expect;
+    seen.push_back(x);
+  });
+  auto log = std::make_shared<EventLog>();
+  struct Collect : TuningEventSink {
+    std::shared_ptr<EventLog> log;
+    void onTuningEvent(const TuningEvent& e) override { log->add(e); }
+  };
+  auto collect = std::make_shared<Collect>();
+  collect->log = log;
+  rt.addTuningEventSink(collect);
+  const RunSummary sum = rt.run();
+  REQUIRE(!sum.failed);
+  REQUIRE(seen.size() == 26);
+  int versions = 0;
+  for (size_t i = 0; i < seen.size(); ++i) {
+    CHECK(seen[i].version == seen[i].odo_version);
+    CHECK(seen[i].params_match);
+    CHECK(seen[i].n_with_depth == seen[i].expected_with_depth);
+    if (i > 0 && seen[i].version != seen[i - 1].version) ++versions;
+  }
+  CHECK(versions >= 1);  // the tuner did swap something in
+  // Every applied set was swapped in, except possibly one handed over after the last frame.
+  CHECK(sum.counters.params_applied <= tuner->counters().applied);
+  CHECK(sum.counters.params_applied + 1 >= tuner->counters().applied);
+  CHECK(sum.counters.params_rejected == 0);
+  // Every job's events reached the sinks, ending with FINISHED or ABORTED.
+  const auto ev = log->copy();
+  REQUIRE(!ev.empty());
+  CHECK((ev.back().kind == TuningEvent::Kind::kFinished || ev.back().kind == TuningEvent::Kind::kAborted));
+}
+
