@@ -102,8 +102,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   ro.realtime = a.flag("realtime") || cfg.realtime;
   ro.max_frames = static_cast<uint64_t>(frames);
 
-  // Signals first: every thread started from here on (LCM, OpenCV, ours) inherits the blocked
-  // mask, so SIGINT/SIGTERM reach only the watcher and never kill a thread mid-write.
+  // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
   std::atomic<bool> stop_flag{false};
   std::atomic<Runtime*> rt_ptr{nullptr};
   SignalStopper stopper([&](int) {
@@ -128,7 +127,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
 
   // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
-  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source);
+  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source, so.frames, so.seed);
 
   const bool online = a.flag("online") || cfg.online_enabled;
   if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
