@@ -494,3 +494,53 @@ TEST_CASE("In the runtime, new parameters take effect only between frames, and e
   CHECK((ev.back().kind == TuningEvent::Kind::kFinished || ev.back().kind == TuningEvent::Kind::kAborted));
 }
 
+
+TEST_CASE("When no threshold recovers the demanding frames, the job keeps the parameters in force", "[online]") {
+  DirectLoop L;
+  L.stream.dark_from = 4;  // frames 4.. blank: nothing to detect at any tau_A
+  L.stream.low = 0.0;
+  L.start();
+  for (int i = 0; i < 12 && L.tuner->counters().launched < 1; ++i) {
+    L.step(i);
+    L.waitIdle();
+  }
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(!jobs.empty());
+  CHECK(!jobs[0].aborted);
+  CHECK(!jobs[0].applied);
+  CHECK(jobs[0].theta_new.tau_a == jobs[0].theta_old.tau_a);
+  // Some candidate scored better on the textured frames (residual, consistency, cost), yet
+  // without a recovery of survivors on the blank frame that is no reason to change.
+  INFO(jobs[0].message);
+  CHECK(jobs[0].message.find("kept the parameters in force") != std::string::npos);
+  CHECK(L.tuner->counters().applied == 0);
+}
+
+TEST_CASE("When the scene is rich again, a restore check brings back the off-line parameters", "[online]") {
+  DirectLoop L;
+  L.stream.dark_from = 3;  // low texture on frames 3..9, then textured again
+  L.stream.dark_to = 10;
+  L.opt.fitness.target_survivors = 100;  // the off-line tau_A keeps ~118 on the textured frames
+  L.opt.restore_survivors = 300;         // the lowered tau_A keeps ~700 there
+  L.opt.particles = 8;
+  L.opt.iterations = 2;
+  L.start();
+  for (int i = 0; i < 30; ++i) {
+    L.step(i);
+    L.waitIdle();
+  }
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(jobs.size() >= 2);
+  INFO("job 1: " << jobs[0].message << "; trigger " << jobs[0].trigger_seq);
+  CHECK(!jobs[0].restore);
+  CHECK(jobs[0].applied);
+  CHECK(jobs[0].theta_new.tau_a < L.offline.tau_a);
+  const auto it = std::find_if(jobs.begin(), jobs.end(), [](const JobRecord& j) { return j.restore; });
+  REQUIRE(it != jobs.end());
+  INFO(it->message);
+  CHECK(it->applied);
+  CHECK(it->theta_new.tau_a == Approx(L.offline.tau_a));
+  CHECK(it->trigger_seq >= 10 + static_cast<uint64_t>(L.opt.window) - 1);  // a whole window of rich frames first
+  CHECK(L.vo->params().tau_a == Approx(L.offline.tau_a));
+  CHECK(L.tuner->counters().restore_checks >= 1);
+}

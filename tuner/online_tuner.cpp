@@ -230,6 +230,10 @@ std::string OnlineTunerOptions::validate() const {
        << findParam("tau_a")->hi;
   else if (max_previous_bests < 0) os << "max_previous_bests = " << max_previous_bests << ": must be >= 0";
   else if (!(min_gain >= 0)) os << "min_gain = " << min_gain << ": must be >= 0";
+  else if (!(min_shortfall_gain >= 0)) os << "min_shortfall_gain = " << min_shortfall_gain << ": must be >= 0";
+  else if (restore_survivors < 0) os << "restore_survivors = " << restore_survivors << ": must be >= 0";
+  else if (!(restore_max_shortfall >= 0 && restore_max_shortfall <= 1))
+    os << "restore_max_shortfall = " << restore_max_shortfall << ": must be in [0, 1]";
   else if (nice < -20 || nice > 19) os << "nice = " << nice << ": must be in [-20, 19]";
   if (!os.str().empty()) return os.str();
   if (knob != SecondKnob::kNone) {
@@ -265,6 +269,7 @@ OnlineTuner::OnlineTuner(const CameraIntrinsics& camera, const VoParams& offline
   // Queue of 2: a job can wait behind one prewarm task (never behind more: see onFrame).
   job_pool_ = std::make_unique<ThreadPool>(1, 2);
   table_cache_ = std::make_shared<TableCache>(static_cast<size_t>(3 * opt_.window + 4));
+  restore_space_ = std::make_unique<SearchSpace>(searchSpace(0));
   if (opt_.threads > 1) eval_pool_ = std::make_unique<ThreadPool>(opt_.threads, std::max(1, opt_.particles));
   recent_frame_ms_.reserve(30);
 }
@@ -435,19 +440,29 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     }
   }
   if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame) return;
-  if (r.survivors() >= opt_.trigger_survivors) return;
-  ++counters_.triggers;
-  if (running_.load()) {
-    ++counters_.skipped_busy;
-    return;
-  }
-  if (r.utime < cooldown_until_utime_) {
-    ++counters_.skipped_cooldown;
-    return;
-  }
-  if (window_.size() < static_cast<size_t>(opt_.min_window)) {
-    ++counters_.skipped_window;
-    return;
+  high_streak_ = r.survivors() >= opt_.restore_survivors ? high_streak_ + 1 : 0;
+  bool restore = false;
+  if (r.survivors() >= opt_.trigger_survivors) {
+    // Plenty of survivors for a whole window with parameters the tuner changed: check whether
+    // the off-line best would do again (a one-candidate job).
+    if (!opt_.restore || high_streak_ < opt_.window || running_.load() || r.utime < cooldown_until_utime_ ||
+        sameOnDims(*restore_space_, in_force, offline_best_))
+      return;
+    restore = true;
+  } else {
+    ++counters_.triggers;
+    if (running_.load()) {
+      ++counters_.skipped_busy;
+      return;
+    }
+    if (r.utime < cooldown_until_utime_) {
+      ++counters_.skipped_cooldown;
+      return;
+    }
+    if (window_.size() < static_cast<size_t>(opt_.min_window)) {
+      ++counters_.skipped_window;
+      return;
+    }
   }
   Job job;
   job.id = next_job_id_;
@@ -456,6 +471,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   job.trigger_time = now;
   job.in_force = in_force;
   job.version = r.params_version;
+  job.restore = restore;
   if (opt_.swap_reserve_ms >= 0) {
     job.reserve_ms = opt_.swap_reserve_ms;
   } else {
@@ -477,6 +493,8 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   lk.lock();
   ++next_job_id_;
   ++counters_.launched;
+  if (restore) ++counters_.restore_checks;
+  high_streak_ = 0;
 }
 
 TuningEvent OnlineTuner::eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const {
@@ -523,14 +541,45 @@ void OnlineTuner::runJob(const Job& job) {
   rec.theta_old = rec.theta_new = job.in_force;
   rec.trigger_time = job.trigger_time;
 
+  rec.restore = job.restore;
   TuningEvent started = eventBase(job, TuningEvent::Kind::kStarted, job.in_force);
-  started.message = "trigger: " + std::to_string(job.window.empty() ? 0 : job.window.back().survivors) + " survivors < " +
-                    std::to_string(opt_.trigger_survivors);
+  started.message = job.restore ? "restore check: " + std::to_string(opt_.window) + " frames with at least " +
+                                      std::to_string(opt_.restore_survivors) + " survivors"
+                                : "trigger: " + std::to_string(job.window.empty() ? 0 : job.window.back().survivors) +
+                                      " survivors < " + std::to_string(opt_.trigger_survivors);
   publish_(started);
 
   std::optional<VoParams> to_apply;
   try {
     if (opt_.job_probe) opt_.job_probe(job.id);
+    if (job.restore) {
+      // One candidate: the off-line best on the searched dimensions, over the current window.
+      WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
+      const SearchSpace space = searchSpace(ev.floorTau());
+      const VoParams cand = space.apply(job.in_force, space.fromParams(offline_best_));
+      const auto tb = Clock::now();
+      const WindowScore now_s = ev.score(job.in_force);
+      const WindowScore off_s = ev.score(cand);
+      rec.before_eval_ms = msBetween(tb, Clock::now());
+      rec.evaluations = 2;
+      rec.fitness_before = now_s.fitness;
+      rec.fitness_after = now_s.fitness;
+      rec.survivors_before = rec.survivors_after = now_s.mean_survivors;
+      std::ostringstream msg;
+      msg.precision(3);
+      if (std::isfinite(off_s.fitness) && off_s.shortfall_all <= opt_.restore_max_shortfall && opt_.apply) {
+        to_apply = cand;
+        rec.theta_new = cand;
+        rec.fitness_after = off_s.fitness;
+        rec.survivors_after = off_s.mean_survivors;
+        msg << "restored the off-line parameters (their survivor shortfall over the window " << off_s.shortfall_all
+            << " <= " << opt_.restore_max_shortfall << ")";
+      } else {
+        msg << "kept the parameters in force (the off-line ones would fall short: shortfall " << off_s.shortfall_all
+            << " > " << opt_.restore_max_shortfall << (opt_.apply ? "" : "; dry run") << ")";
+      }
+      rec.message = msg.str();
+    } else {
     WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
     const SearchSpace space = searchSpace(ev.floorTau());
     const VoParams base = job.in_force;
@@ -592,14 +641,21 @@ void OnlineTuner::runJob(const Job& job) {
     rec.tables_cached = st.cached_tables;
     if (cancel_.load()) throw std::runtime_error("shutdown: job stopped, nothing applied");
 
-    const bool better = std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
+    bool better = std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
+    const WindowScore best_score = objective.bestScore();
+    bool no_recovery = false;
+    if (better && opt_.fitness.kind == WindowFitness::kSelfSupervised && std::isfinite(f_before) &&
+        !(best_score.shortfall <= s_before.shortfall - opt_.min_shortfall_gain)) {
+      better = false;
+      no_recovery = true;
+    }
     rec.fitness_after = better ? res.best_fitness : f_before;
     std::ostringstream msg;
     msg << toString(res.stop) << ", " << res.iterations << " iterations";
     if (rec.skipped > 0) msg << ", " << rec.skipped << " candidates skipped at the deadline";
     if (better && !opt_.apply) {
       rec.theta_new = space.apply(base, res.best_x);
-      rec.survivors_after = objective.bestScore().mean_survivors;
+      rec.survivors_after = best_score.mean_survivors;
       rec.fitness_after = res.best_fitness;
       msg << "; dry run: best not applied";
     } else if (better) {
@@ -607,9 +663,16 @@ void OnlineTuner::runJob(const Job& job) {
       if (std::string e = validate(theta); !e.empty()) throw std::runtime_error("best candidate invalid: " + e);
       to_apply = theta;
       rec.theta_new = theta;
-      const WindowScore bs = objective.bestScore();
-      rec.survivors_after = bs.mean_survivors;
+      rec.survivors_after = best_score.mean_survivors;
       msg << "; applied";
+    } else if (no_recovery) {
+      rec.survivors_after = rec.survivors_before;
+      std::ostringstream sf;
+      sf.precision(3);
+      sf << "; kept the parameters in force (best fitness " << res.best_fitness << " < " << f_before
+         << ", but the demanding frames' shortfall " << best_score.shortfall << " vs " << s_before.shortfall
+         << " is no recovery)";
+      msg << sf.str();
     } else {
       rec.survivors_after = rec.survivors_before;
       msg << "; kept the parameters in force (no candidate beat them" << (std::isfinite(f_before) ? "" : ": none scored")
@@ -617,6 +680,7 @@ void OnlineTuner::runJob(const Job& job) {
       if (!std::isfinite(f_before) && !s_before.error.empty()) msg << ": " << s_before.error;
     }
     rec.message = msg.str();
+    }
   } catch (const std::exception& e) {
     rec.aborted = true;
     rec.message = e.what();

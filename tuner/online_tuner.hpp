@@ -82,6 +82,11 @@ struct OnlineTunerOptions {
   bool tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2 (table bounds)
   int max_previous_bests = 11;  ///< seeds from earlier jobs (paper: 11), at most particles - 1
   double min_gain = 0;          ///< apply only when best < fitness_before - min_gain
+  /// Self-supervised fitness: apply only when the best also lowers the demanding frames'
+  /// survivor shortfall S by at least this much (0.02 = 5 survivors per frame at N* = 250).
+  /// A job exists to recover keypoints; when no candidate does (a bare wall), the other terms
+  /// alone are not a reason to change the parameters.
+  double min_shortfall_gain = 0.02;
   uint64_t seed = 1;            ///< PSO seed of job k is seed + k
   int nice = 0;                 ///< niceness of the tuner's threads (Linux; 0 = unchanged, see README_online.md)
   /// Extra wait reserved for the swap: the VO applies new parameters before its next frame.
@@ -96,6 +101,14 @@ struct OnlineTunerOptions {
   /// false = dry run: jobs run and publish their events, but nothing is handed to the VO (to
   /// watch what the tuner would do, and to measure its load on unchanged parameters).
   bool apply = true;
+
+  /// Return to the off-line best when the scene is rich again: after `window` frames in a row
+  /// with at least `restore_survivors` survivors under parameters the tuner changed (and the
+  /// cooldown), a one-candidate job scores the off-line best on the window and applies it when
+  /// its survivor shortfall over all the window's frames is at most restore_max_shortfall.
+  bool restore = true;
+  int restore_survivors = 500;
+  double restore_max_shortfall = 0.05;
 
   /// Test instrumentation: called on the job thread right after STARTED (may sleep or throw).
   std::function<void(int64_t job_id)> job_probe;
@@ -127,6 +140,7 @@ struct JobRecord {
   VoParams theta_old, theta_new;
   bool applied = false;
   bool aborted = false;
+  bool restore = false;            ///< a restore check (one candidate: the off-line best)
   std::string message;             ///< stop reason or abort reason
   int redetections = 0;            ///< AKAZE runs for other knob values
   int tables_built = 0, tables_cached = 0;  ///< distance tables the job built / found prewarmed
@@ -174,6 +188,7 @@ class OnlineTuner {
     uint64_t applied = 0;         ///< jobs that applied new parameters
     uint64_t aborted = 0;
     uint64_t prewarmed = 0;       ///< distance tables built ahead of jobs
+    uint64_t restore_checks = 0;  ///< jobs that checked the off-line best (counted in launched)
     double hook_max_ms = 0;       ///< slowest onFrame, wall clock (includes preemption)
     double hook_max_cpu_ms = 0;   ///< slowest onFrame in CPU time of the VO thread
     double hook_total_cpu_ms = 0; ///< all onFrame calls, CPU time
@@ -206,6 +221,7 @@ class OnlineTuner {
     VoParams in_force;
     int version = 0;
     double reserve_ms = 0;
+    bool restore = false;
   };
   void runJob(const Job& job);
   void storeRecord(JobRecord rec);
@@ -221,6 +237,8 @@ class OnlineTuner {
   std::unique_ptr<ThreadPool> job_pool_, eval_pool_;
   std::shared_ptr<TableCache> table_cache_;
   WindowFrame prev_frame_;  // VO thread only: the last frame pushed (for prewarming)
+  int high_streak_ = 0;     // VO thread only: frames in a row with >= restore_survivors
+  std::unique_ptr<SearchSpace> restore_space_;  // the searched dimensions, for comparisons
 
   std::atomic<bool> running_{false};
   std::atomic<bool> cancel_{false};

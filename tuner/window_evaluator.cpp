@@ -262,7 +262,8 @@ WindowScore WindowEvaluator::score(const VoParams& p_in) const {
   }
   const int m = n - 1;
   s.mean_survivors = static_cast<double>(surv_sum) / m;
-  s.shortfall = n_demanding > 0 ? short_sum / n_demanding : short_all / m;
+  s.shortfall_all = short_all / m;
+  s.shortfall = n_demanding > 0 ? short_sum / n_demanding : s.shortfall_all;
   s.residual = s.tracked > 0 ? res_sum / s.tracked : 1.0;
   s.cost = std::min(1.0, kp_sum / m / opt_.cost_keypoints);
 

@@ -90,6 +90,7 @@ std::shared_ptr<const FrameFeatures> strongest(const std::shared_ptr<const Frame
 struct WindowScore {
   double fitness = std::numeric_limits<double>::infinity();
   double shortfall = 1, residual = 1, consistency = 1, cost = 0;  ///< S, R, C, K (self-supervised)
+  double shortfall_all = 1;       ///< S over all tracked frames (not only the demanding ones)
   double rpe_trans_m = 0, rpe_rot_deg = 0;                        ///< kRpe only
   std::vector<int> survivors;     ///< s_i of tracked frames 1..n-1
   double mean_survivors = 0;

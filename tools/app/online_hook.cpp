@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <iomanip>
 #include <sstream>
 #include <stdexcept>
 
@@ -49,6 +50,9 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner) {
   for (const auto& j : jobs)
     if (j.trigger_to_applied_ms >= 0) t.push_back(j.trigger_to_applied_ms);
   std::sort(t.begin(), t.end());
+  const auto flags = os.flags();
+  const auto prec = os.precision();
+  os << std::fixed << std::setprecision(1);
   os << "online:     " << c.triggers << " frames below " << tuner.options().trigger_survivors << " survivors, " << c.launched
      << " jobs (" << c.applied << " applied, " << c.aborted << " aborted); triggers ignored: " << c.skipped_busy
      << " job running, " << c.skipped_cooldown << " cooldown, " << c.skipped_window << " window short\n";
@@ -59,17 +63,22 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner) {
   for (const auto& j : jobs) {
     os << "  job " << j.job_id << ": trigger frame " << j.trigger_seq << ", window " << j.window_first_seq << ".."
        << j.window_last_seq << ", " << j.evaluations << " evaluations in " << j.duration_ms << " ms, fitness "
-       << j.fitness_before << " -> " << j.fitness_after << ", window survivors " << j.survivors_before << " -> "
-       << j.survivors_after << ", tau_a " << getParam(j.theta_old, *tau) << " -> " << getParam(j.theta_new, *tau);
+       << std::setprecision(3) << j.fitness_before << " -> " << j.fitness_after << std::setprecision(1)
+       << ", window survivors " << j.survivors_before << " -> " << j.survivors_after << std::defaultfloat
+       << std::setprecision(3) << ", tau_a " << getParam(j.theta_old, *tau) << " -> " << getParam(j.theta_new, *tau)
+       << std::fixed << std::setprecision(1);
     if (tuner.options().knob != SecondKnob::kNone) {
       const ParamSpec* k = findParam(knobParam(tuner.options().knob));
       os << ", " << k->name << " " << getParam(j.theta_old, *k) << " -> " << getParam(j.theta_new, *k);
     }
     if (j.aborted) os << "; ABORTED: " << j.message;
-    else if (j.applied) os << "; applied " << (j.trigger_to_applied_ms >= 0 ? std::to_string(j.trigger_to_applied_ms) + " ms after the trigger" : "(not yet in force)");
+    else if (j.applied && j.trigger_to_applied_ms >= 0) os << "; in force " << j.trigger_to_applied_ms << " ms after the trigger";
+    else if (j.applied) os << "; applied, not in force before the end";
     else os << "; " << j.message;
     os << "\n";
   }
+  os.flags(flags);
+  os.precision(prec);
 }
 
 ParamsVersionSink::ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup)

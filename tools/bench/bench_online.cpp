@@ -25,6 +25,7 @@
 #include "core/odometry.hpp"
 #include "core/trajectory.hpp"
 #include "drivers/frame_source.hpp"
+#include "drivers/synth_scenario.hpp"
 #include "tools/app/cli.hpp"
 #include "tools/app/online_hook.hpp"
 #include "tools/app/run_eval.hpp"
@@ -34,6 +35,7 @@
 #include "tuner/window_evaluator.hpp"
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
@@ -41,6 +43,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <thread>
 #include <filesystem>
 #include <iomanip>
@@ -124,7 +127,14 @@ Scenario loadScenario(const std::string& name, const std::string& data, const Da
     if (it.kind == SourceItem::Kind::kFailed) throw std::runtime_error(spec + ": " + it.error);
     if (it.kind == SourceItem::Kind::kFrame) sc.frames.push_back(std::move(it.frame));
   }
-  sc.gt = sourceGroundTruth(spec, *src).traj;
+  sc.gt = sourceGroundTruth(spec, *src, static_cast<int>(sc.frames.size()), 0).traj;
+  if (name.rfind("synth:", 0) == 0) {
+    const synth::ScenarioInfo& info = synth::scenarioInfo(name.substr(6));
+    if (!info.hard.empty()) {
+      sc.hard_from = info.hard.begin;
+      sc.hard_to = std::min(static_cast<int>(sc.frames.size()), info.hard.end);
+    }
+  }
   if (is_dark) {
     sc.hard_from = std::max(0, dark.from);
     sc.hard_to = std::min(static_cast<int>(sc.frames.size()), dark.to);
@@ -248,7 +258,7 @@ void studyKnob(const Settings& st, const std::vector<Scenario>& scs) {
   for (const Scenario& sc : scs) {
     const int from = sc.hard_from >= 0 ? sc.hard_from : 0;
     const int to = sc.hard_to >= 0 ? sc.hard_to : static_cast<int>(sc.frames.size());
-    std::cout << "  " << sc.name << " frames " << from << ".." << to - 1 << "  (columns: tau_a = ";
+    std::cout << std::setprecision(3) << "  " << sc.name << " frames " << from << ".." << to - 1 << "  (columns: tau_a = ";
     for (double t : taus) std::cout << t << " ";
     std::cout << "; detect ms/frame)\n";
     const VoParams live = withDetectionFloor(st.params, st.online);
@@ -284,6 +294,38 @@ void studyKnob(const Settings& st, const std::vector<Scenario>& scs) {
       else std::cout << "   (live setting)";
       std::cout << std::defaultfloat << "\n";
     }
+  }
+}
+
+// ------------------------------------------------------------------------------- sweep study
+
+// Survivors in the hard segment for fixed tau_A values (plain odometry over the whole sequence).
+void studySweep(const Settings& st, const std::vector<Scenario>& scs) {
+  std::cout << "\n== sweep: mean survivors per frame in the hard segment (and over all frames) for fixed tau_a, params "
+            << st.params_name << "\n";
+  for (const Scenario& sc : scs) {
+    const int from = sc.hard_from >= 0 ? sc.hard_from : 0;
+    const int to = sc.hard_to >= 0 ? sc.hard_to : static_cast<int>(sc.frames.size());
+    std::cout << "  " << sc.name << " (hard " << from << ".." << to - 1 << "):";
+    for (double tau : {5e-5, 1e-4, 2e-4, 3e-4, 5e-4, 1e-3, st.params.tau_a, 2e-3}) {
+      VoParams p = st.params;
+      p.tau_a = tau;
+      Odometry vo(sc.cam, p);
+      double hard = 0, all = 0;
+      int nh = 0, below = 0;
+      for (int i = 0; i < static_cast<int>(sc.frames.size()); ++i) {
+        const FrameResult r = vo.process(sc.frames[i]);
+        all += r.survivors();
+        if (i >= from && i < to) {
+          hard += r.survivors();
+          ++nh;
+          below += r.survivors() < st.online.trigger_survivors;
+        }
+      }
+      std::cout << "  " << tau << ": " << std::fixed << std::setprecision(0) << hard / std::max(1, nh) << " ("
+                << all / sc.frames.size() << "; " << below << " below)" << std::defaultfloat;
+    }
+    std::cout << "\n";
   }
 }
 
@@ -409,24 +451,36 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
   for (const Scenario& sc : scs) {
     std::vector<double> ate_off, ate_on, surv_off, surv_on, low_off, low_on, t_applied, lat_ratio, lat_busy, lat_idle,
         hook_p99, jobs_n, applied_n, trig_n;
-    std::vector<double> tau_final;
+    std::vector<double> tau_final, ate_ratio, ate_floor, restore_n;
     for (int rep = 0; rep < st.reps; ++rep) {
+      // Repetition k runs both with VO seed k + 1: the spread over repetitions includes the
+      // RANSAC seed's effect, the pair within a repetition differs only by the tuner.
+      Settings sr = st;
+      sr.params.seed = st.params.seed + static_cast<uint64_t>(rep);
       RunOut off, on;
       if (rep % 2 == 0) {
-        off = runOnce(sc, st, false, false, 1.0);
-        on = runOnce(sc, st, true, false, 1.0);
+        off = runOnce(sc, sr, false, false, 1.0);
+        on = runOnce(sc, sr, true, false, 1.0);
       } else {
-        on = runOnce(sc, st, true, false, 1.0);
-        off = runOnce(sc, st, false, false, 1.0);
+        on = runOnce(sc, sr, true, false, 1.0);
+        off = runOnce(sc, sr, false, false, 1.0);
       }
+      // The detection floor alone (no tuner): what enabling the tuner costs in accuracy when it
+      // never triggers (selection by response equals a fresh detection only up to AKAZE's NMS).
+      OnlineTunerOptions never = st.online;
+      never.trigger_survivors = 1;
+      never.restore = false;
+      ate_floor.push_back(ateOf(sc, runOnce(sc, sr, false, false, 1.0, &never).est));
       if (st.verbose && rep == 0) {
         std::cout << "    per frame (seq: survivors without / with @version):";
         for (size_t i = 0; i < on.frames.size() && i < off.frames.size(); ++i)
           std::cout << (i % 10 == 0 ? "\n     " : "") << " " << on.frames[i].seq << ":" << off.frames[i].survivors << "/"
                     << on.frames[i].survivors << "@" << on.frames[i].version;
         std::cout << "\n";
+      }
+      if (st.verbose) {
         for (const auto& j : on.jobs)
-          std::cout << "    job " << j.job_id << " trigger " << j.trigger_seq << " window " << j.window_first_seq << ".."
+          std::cout << "    job " << j.job_id << (j.restore ? " (restore check)" : "") << " trigger " << j.trigger_seq << " window " << j.window_first_seq << ".."
                     << j.window_last_seq << " evals " << j.evaluations << " skipped " << j.skipped << " before-eval "
                     << j.before_eval_ms << " ms, fitness " << j.fitness_before << " -> " << j.fitness_after << ", survivors "
                     << j.survivors_before << " -> " << j.survivors_after << ", tau " << j.theta_old.tau_a << " -> "
@@ -435,7 +489,9 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
       }
       ate_off.push_back(ateOf(sc, off.est));
       ate_on.push_back(ateOf(sc, on.est));
+      ate_ratio.push_back(ate_on.back() / ate_off.back());
       trig_n.push_back(on.counters.triggers);
+      restore_n.push_back(on.counters.restore_checks);
       jobs_n.push_back(on.counters.launched);
       applied_n.push_back(on.counters.applied);
       for (const auto& j : on.jobs)
@@ -491,15 +547,17 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
     std::cout << "  " << sc.name << " (" << sc.frames.size() << " frames";
     if (sc.hard_from >= 0) std::cout << ", degraded " << sc.hard_from << ".." << sc.hard_to - 1;
     std::cout << "), " << st.reps << " reps, median [min..max]:\n";
-    std::cout << "    triggers " << spread(trig_n) << ", jobs " << spread(jobs_n) << ", applied " << spread(applied_n)
+    std::cout << "    triggers " << spread(trig_n) << ", jobs " << spread(jobs_n) << " (of which restore checks "
+              << spread(restore_n) << "), applied " << spread(applied_n)
               << "; last applied tau_a " << spread(tau_final) << "\n";
     std::cout << "    trigger to applied: median " << std::setprecision(4) << median(t_applied) << " ms, max "
               << quant(t_applied, 1) << " ms over " << t_applied.size() << " jobs (budget " << st.online.budget_ms << " ms)\n";
     std::cout << "    survivors after the first trigger (mean per frame): without " << spread(surv_off) << ", with "
               << spread(surv_on) << "; frames below the trigger: without " << spread(low_off) << ", with "
               << spread(low_on) << "\n";
-    std::cout << "    ATE rmse m: without " << spread(ate_off, 4) << ", with " << spread(ate_on, 4) << "  (with/without "
-              << std::setprecision(3) << median(ate_on) / median(ate_off) << ")\n";
+    std::cout << "    ATE rmse m: without " << spread(ate_off, 4) << ", detection floor only " << spread(ate_floor, 4)
+              << ", with the tuner " << spread(ate_on, 4)
+              << "; with/without per repetition " << spread(ate_ratio) << "\n";
     std::cout << "    VO latency p99 ms: while a job runs " << spread(lat_busy) << ", idle " << spread(lat_idle)
               << ", ratio " << spread(lat_ratio) << " (" << lat_ratio.size() << " reps with enough frames); hook p99 "
               << spread(hook_p99, 2) << " ms\n";
@@ -590,6 +648,28 @@ void studyPaced(const Settings& st, const std::vector<Scenario>& scs) {
   }
 }
 
+// Writes a scenario as a TUM folder (rgb/, depth/, rgb.txt, depth.txt, associations.txt,
+// groundtruth.txt), e.g. a degraded one for `rgbdvo run --online --source tum:DIR`.
+void writeTumFolder(const Scenario& sc, const std::string& dir) {
+  fs::create_directories(fs::path(dir) / "rgb");
+  fs::create_directories(fs::path(dir) / "depth");
+  std::ofstream rgb(fs::path(dir) / "rgb.txt"), depth(fs::path(dir) / "depth.txt"), assoc(fs::path(dir) / "associations.txt");
+  rgb << "# color images\n# " << sc.name << " written by bench_online\n# timestamp filename\n";
+  depth << "# depth maps\n# " << sc.name << " written by bench_online\n# timestamp filename\n";
+  for (const Frame& f : sc.frames) {
+    std::ostringstream t;
+    t << std::fixed << std::setprecision(6) << 1e-6 * static_cast<double>(f.utime);
+    const std::string r = "rgb/" + t.str() + ".png", d = "depth/" + t.str() + ".png";
+    if (!cv::imwrite((fs::path(dir) / r).string(), f.rgb) || !cv::imwrite((fs::path(dir) / d).string(), f.depth))
+      throw std::runtime_error(dir + ": cannot write " + r);
+    rgb << t.str() << " " << r << "\n";
+    depth << t.str() << " " << d << "\n";
+    assoc << t.str() << " " << r << " " << t.str() << " " << d << "\n";
+  }
+  writeTumTrajectory((fs::path(dir) / "groundtruth.txt").string(), sc.gt);
+  std::cout << "wrote " << sc.frames.size() << " frames of " << sc.name << " to " << dir << "\n";
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -599,12 +679,13 @@ int main(int argc, char** argv) {
       std::cout << "usage: bench_online [--data DIR] [--study floor,knob,cost,online,latency,paced] [--reps N]\n"
                    "  [--scenarios LIST] [--params P] [--threads N] [--budget-ms MS] [--knob K] [--fitness self|rpe]\n"
                    "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N]\n"
-                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N]\n";
+                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N]\n"
+                   "  [--verbose] [--write-tum DIR (writes the one scenario as a TUM folder and exits)]\n";
       return 0;
     }
     cli::Args a(args, {"verbose"}, {"data", "study", "reps", "scenarios", "params", "threads", "budget-ms", "knob", "fitness",
                            "trigger", "cooldown-s", "nice", "window", "particles", "iterations", "tau-lo", "tau-hi",
-                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed"});
+                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum"});
     Settings st;
     st.data = a.get("data", std::getenv("RGBDVO_DATA") ? std::getenv("RGBDVO_DATA") : "../shared/data");
     st.reps = static_cast<int>(a.getInt("reps", 3));
@@ -652,6 +733,11 @@ int main(int argc, char** argv) {
               << " hardware threads; data " << st.data << "\n";
     const std::string def = "tum_fr1_rpy,tum_fr1_rpy-dark,tum_fr1_xyz";
     const std::vector<Scenario> scs = load(a.get("scenarios", def));
+    if (a.has("write-tum")) {
+      if (scs.size() != 1) throw cli::UsageError("--write-tum DIR takes exactly one scenario");
+      writeTumFolder(scs.front(), a.get("write-tum"));
+      return 0;
+    }
     if (wants("floor")) studyFloor(st, scs);
     if (wants("knob")) {
       std::vector<Scenario> hard;
@@ -659,6 +745,7 @@ int main(int argc, char** argv) {
         if (s.hard_from >= 0 || s.name.find("low-texture") != std::string::npos) hard.push_back(s);
       studyKnob(st, hard.empty() ? scs : hard);
     }
+    if (wants("sweep")) studySweep(st, scs);
     if (wants("cost")) studyCost(st, scs);
     if (wants("online")) studyOnline(st, scs);
     if (wants("latency")) studyLatency(st, scs);
