@@ -57,7 +57,9 @@ struct RunConfig {
   bool online_tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
   std::string online_fitness = "self"; ///< self (self-supervised) | rpe (needs ground truth)
   double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
-  int online_nice = 0;                 ///< niceness of the tuner threads (Linux)
+  int online_nice = 19;                ///< niceness of the tuner threads (Linux; 0 = unchanged)
+  bool online_apply_early = true;      ///< hand the first improving best to the VO at once, then refine
+  int online_opencv_threads = 1;       ///< OpenCV threads of the process with the tuner on (0 = OpenCV's default)
 };
 
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.

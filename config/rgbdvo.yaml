@@ -17,6 +17,7 @@ online_tuner:
   trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops
   window: 10                    # recent frames a job evaluates on
   budget_ms: 1000               # a job's time budget; the best found by then is applied
+  apply_early: true             # hand the first improving best to the VO at once, then refine it
   cooldown_s: 2.0               # no new job until this long after the last one ended
   threads: 1                    # tuner workers (on a 2-core robot the VO keeps one core)
   particles: 12
@@ -27,4 +28,6 @@ online_tuner:
   tune_ransac: false            # also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
   fitness: self                 # self (self-supervised) | rpe (window RPE; needs ground truth)
   target_survivors: 250         # survivors a frame should keep (the fitness' shortfall term)
-  nice: 0                       # niceness of the tuner threads (Linux; > 0 lets the VO win a shared core)
+  nice: 19                      # niceness of the tuner threads (Linux; the VO thread wins a shared core)
+  opencv_threads: 1             # OpenCV threads with the tuner on: 1 = the VO keeps one core, the tuner
+                                # the other (0 = OpenCV's default, all cores, shared with the tuner)

@@ -138,6 +138,7 @@ struct DirectLoop {
   EventLog log;
   std::mutex pending_mu;
   std::shared_ptr<const VoParams> pending;
+  std::vector<size_t> handed_at_events;  // events published when each set was handed over
   std::unique_ptr<Odometry> vo;
   std::unique_ptr<OnlineTuner> tuner;
 
@@ -147,7 +148,10 @@ struct DirectLoop {
         stream.cam, offline, opt,
         [this](std::shared_ptr<const VoParams> p) {
           std::lock_guard<std::mutex> lk(pending_mu);
+          const bool replaced = pending != nullptr;
           pending = std::move(p);
+          handed_at_events.push_back(log.copy().size());
+          return replaced;
         },
         [this](TuningEvent e) { log.add(std::move(e)); });
   }
@@ -371,6 +375,55 @@ TEST_CASE("A job that throws publishes ABORTED, applies nothing, and the next jo
   CHECK(saw_abort);
 }
 
+TEST_CASE("An early best is handed to the VO during the search, and the versions add up", "[online]") {
+  for (const bool early : {true, false}) {
+    DYNAMIC_SECTION("apply_early " << early) {
+      DirectLoop L;
+      L.stream.contrast = L.stream.low;
+      L.opt.particles = 6;
+      L.opt.iterations = 3;
+      L.opt.stall_iterations = 0;
+      L.opt.apply_early = early;
+      L.opt.restore = false;
+      L.start();
+      int i = 0;
+      for (; i < 20 && L.tuner->counters().launched < 1; ++i) L.step(i);
+      L.waitIdle();
+      L.step(i++);  // takes whatever is pending
+      const auto jobs = L.tuner->jobs();
+      REQUIRE(jobs.size() == 1);
+      const JobRecord& j = jobs[0];
+      REQUIRE(j.applied);
+      const auto ev = L.log.copy();
+      size_t finished_at = ev.size();
+      for (size_t k = 0; k < ev.size(); ++k)
+        if (ev[k].job_id == 1 && ev[k].kind == TuningEvent::Kind::kFinished) finished_at = k;
+      REQUIRE(finished_at < ev.size());
+      REQUIRE(!L.handed_at_events.empty());
+      if (early) {
+        // Handed over after the first improving iteration, while the search went on.
+        CHECK(j.early_evaluations > 0);
+        CHECK(j.early_evaluations < j.evaluations);
+        CHECK(L.handed_at_events.front() < finished_at);
+        bool told = false;
+        for (const auto& e : ev)
+          told = told || (e.kind == TuningEvent::Kind::kNewBest && e.message.find("handed to the VO") != std::string::npos);
+        CHECK(told);
+      } else {
+        CHECK(j.handovers == 1);
+        CHECK(j.early_evaluations == -1);
+        CHECK(L.handed_at_events.front() >= finished_at);  // only after the search
+      }
+      CHECK(j.handovers == static_cast<int>(L.handed_at_events.size()));
+      // The version the record announces is the odometry's once every hand-over is taken, and
+      // the parameters in force are the job's final theta.
+      CHECK(j.expected_version == L.vo->paramsVersion());
+      CHECK(ev[finished_at].params_version == j.expected_version);
+      CHECK(sameTheta(L.vo->params(), j.theta_new));
+    }
+  }
+}
+
 TEST_CASE("Candidates that cannot be scored make the job keep the parameters in force", "[online]") {
   DirectLoop L;
   L.stream.contrast = L.stream.low;
@@ -484,9 +537,12 @@ TEST_CASE("In the runtime, new parameters take effect only between frames, and e
     if (i > 0 && seen[i].version != seen[i - 1].version) ++versions;
   }
   CHECK(versions >= 1);  // the tuner did swap something in
-  // Every applied set was swapped in, except possibly one handed over after the last frame.
-  CHECK(sum.counters.params_applied <= tuner->counters().applied);
-  CHECK(sum.counters.params_applied + 1 >= tuner->counters().applied);
+  // Every set handed over was swapped in, except those replaced before the VO took them and
+  // possibly one handed over after the last frame.
+  const auto tc = tuner->counters();
+  CHECK(tc.handovers >= tc.applied);
+  CHECK(sum.counters.params_applied <= tc.handovers - tc.handovers_replaced);
+  CHECK(sum.counters.params_applied + 1 >= tc.handovers - tc.handovers_replaced);
   CHECK(sum.counters.params_rejected == 0);
   // Every job's events reached the sinks, ending with FINISHED or ABORTED.
   const auto ev = log->copy();

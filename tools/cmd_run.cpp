@@ -11,6 +11,8 @@
 #include "lcm/bus.hpp"
 #endif
 
+#include <opencv2/core.hpp>
+
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -148,6 +150,8 @@ static int runCommand(const std::vector<std::string>& argv) {
       throw cli::UsageError(e.what());
     }
     if (std::string e = online_opt.validate(); !e.empty()) throw cli::UsageError("online_tuner: " + e);
+    // The VO keeps one core: its AKAZE runs single-threaded, the tuner's job thread takes the other.
+    if (cfg.online_opencv_threads > 0) cv::setNumThreads(cfg.online_opencv_threads);
   }
   // With the tuner on, the live VO detects down to the bottom of its tau box (and selects by
   // response), so that a job never detects a window frame again.

@@ -432,8 +432,11 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     last_version_ = r.params_version;
     versions_.emplace(r.params_version, std::make_pair(r.seq, in_force));
     // The swap happened just before this frame started: frame start ~ now - its processing time.
+    // A running job's first hand-over (an early best), or a finished job's.
+    if (awaiting_ && awaiting_->applied_ms < 0 && r.params_version > awaiting_->base_version)
+      awaiting_->applied_ms = msBetween(awaiting_->trigger_time, now - fromMs(r.times.total));
     for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
-      if (it->applied && it->trigger_to_applied_ms < 0 && it->expected_version == r.params_version) {
+      if (it->applied && it->trigger_to_applied_ms < 0 && r.params_version > it->base_version) {
         it->trigger_to_applied_ms = msBetween(it->trigger_time, now - fromMs(r.times.total));
         break;
       }
@@ -500,7 +503,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
 TuningEvent OnlineTuner::eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const {
   TuningEvent e;
   e.kind = kind;
-  e.utime = job.trigger_utime;
+  e.utime = std::max(job.trigger_utime, latest_utime_.load());
   e.job_id = job.id;
   e.trigger_seq = job.trigger_seq;
   e.window_first_seq = job.window.empty() ? 0 : job.window.front().seq;
@@ -539,6 +542,7 @@ void OnlineTuner::runJob(const Job& job) {
   rec.window_frames = static_cast<int>(job.window.size());
   rec.start_delay_ms = msBetween(job.trigger_time, t_start);
   rec.theta_old = rec.theta_new = job.in_force;
+  rec.base_version = job.version;
   rec.trigger_time = job.trigger_time;
 
   rec.restore = job.restore;
@@ -552,6 +556,7 @@ void OnlineTuner::runJob(const Job& job) {
   std::optional<VoParams> to_apply;
   try {
     if (opt_.job_probe) opt_.job_probe(job.id);
+    if (cancel_.load()) throw std::runtime_error("shutdown: job stopped before it started, nothing applied");
     if (job.restore) {
       // One candidate: the off-line best on the searched dimensions, over the current window.
       WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
@@ -616,6 +621,14 @@ void OnlineTuner::runJob(const Job& job) {
     pso.common.budget.max_seconds = std::max(1e-6, left_s);
     for (const auto& sd : pso.common.seeds) rec.seeds_reused += sd.fitness.has_value();
     double published_best = f_before;
+    std::optional<VoParams> early_theta;  // handed over during the search
+    // The apply rule: beat the parameters in force by min_gain and, for the self-supervised
+    // fitness, recover keypoints on the demanding frames (shortfall down by min_shortfall_gain).
+    auto passesApplyRule = [this](double best, const WindowScore& best_s, double before, const WindowScore& before_s) {
+      if (!(std::isfinite(best) && best < before - opt_.min_gain)) return false;
+      if (opt_.fitness.kind != WindowFitness::kSelfSupervised || !std::isfinite(before)) return true;
+      return best_s.shortfall <= before_s.shortfall - opt_.min_shortfall_gain;
+    };
     pso.common.on_iteration = [&](const IterationInfo& info) {
       if (info.iteration == 0 && info.population)
         for (const auto& x : *info.population) rec.initial_swarm.push_back(space.apply(base, x));
@@ -626,6 +639,17 @@ void OnlineTuner::runJob(const Job& job) {
         nb.fitness_before = f_before;
         nb.fitness_after = info.best_fitness;
         nb.message = "iteration " + std::to_string(info.iteration);
+        if (opt_.apply_early && opt_.apply && rec.handovers == 0 && !cancel_.load() &&
+            passesApplyRule(info.best_fitness, objective.bestScore(), f_before, s_before)) {
+          early_theta = space.apply(base, info.best_x);
+          if (validate(*early_theta).empty()) {
+            handOver(job, rec, *early_theta);
+            rec.early_evaluations = info.evaluations;
+            nb.message += "; handed to the VO at once (the search goes on)";
+          } else {
+            early_theta.reset();
+          }
+        }
         publish_(nb);
       }
       return !cancel_.load();
@@ -639,16 +663,13 @@ void OnlineTuner::runJob(const Job& job) {
     rec.tables_ms = st.tables_ms;
     rec.tables_built = st.tables;
     rec.tables_cached = st.cached_tables;
-    if (cancel_.load()) throw std::runtime_error("shutdown: job stopped, nothing applied");
+    if (cancel_.load())
+      throw std::runtime_error(early_theta ? "shutdown: job stopped; the early best handed over stays in force"
+                                           : "shutdown: job stopped, nothing applied");
 
-    bool better = std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
     const WindowScore best_score = objective.bestScore();
-    bool no_recovery = false;
-    if (better && opt_.fitness.kind == WindowFitness::kSelfSupervised && std::isfinite(f_before) &&
-        !(best_score.shortfall <= s_before.shortfall - opt_.min_shortfall_gain)) {
-      better = false;
-      no_recovery = true;
-    }
+    bool better = passesApplyRule(res.best_fitness, best_score, f_before, s_before);
+    const bool no_recovery = !better && std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
     rec.fitness_after = better ? res.best_fitness : f_before;
     std::ostringstream msg;
     msg << toString(res.stop) << ", " << res.iterations << " iterations";
@@ -661,10 +682,22 @@ void OnlineTuner::runJob(const Job& job) {
     } else if (better) {
       const VoParams theta = space.apply(base, res.best_x);
       if (std::string e = validate(theta); !e.empty()) throw std::runtime_error("best candidate invalid: " + e);
-      to_apply = theta;
       rec.theta_new = theta;
       rec.survivors_after = best_score.mean_survivors;
-      msg << "; applied";
+      if (early_theta && sameOnDims(space, *early_theta, theta)) {
+        msg << "; applied (handed over early, after " << rec.early_evaluations << " evaluations)";
+      } else {
+        to_apply = theta;
+        msg << (early_theta ? "; applied (an early best after " + std::to_string(rec.early_evaluations) +
+                                  " evaluations, then this final one)"
+                            : std::string("; applied"));
+      }
+    } else if (early_theta) {
+      // The early best passed the rule; the final one (lower fitness) did not: keep the early one.
+      rec.theta_new = *early_theta;
+      rec.fitness_after = f_before;
+      msg << "; applied the best handed over early (after " << rec.early_evaluations
+          << " evaluations); the final best did not pass the apply rule";
     } else if (no_recovery) {
       rec.survivors_after = rec.survivors_before;
       std::ostringstream sf;
@@ -691,36 +724,60 @@ void OnlineTuner::runJob(const Job& job) {
   rec.duration_ms = msBetween(job.trigger_time, Clock::now());
 
   if (rec.aborted) {
-    TuningEvent ab = eventBase(job, TuningEvent::Kind::kAborted, job.in_force);
+    // An early best already handed over stays in force (the VO may have taken it).
+    const bool handed = rec.handovers > 0;
+    rec.applied = handed;
+    if (handed) rec.expected_version = rec.base_version + rec.handovers - rec.handovers_replaced;
+    TuningEvent ab = eventBase(job, TuningEvent::Kind::kAborted, handed ? rec.theta_new : job.in_force);
     ab.evaluations = rec.evaluations;
     ab.fitness_before = rec.fitness_before;
     ab.fitness_after = rec.fitness_before;
     ab.message = rec.message;
+    if (handed) ab.params_version = rec.expected_version;
     storeRecord(std::move(rec));
     publish_(ab);
     endJob();
     return;
   }
+  // The final hand-over goes out before the record is stored: the hook times the first swap of
+  // the job (awaiting_) until storeRecord moves it into the record. The job counts as running
+  // until its last event is out, so events of two jobs never interleave.
+  if (to_apply) handOver(job, rec, *to_apply);
   TuningEvent fin = eventBase(job, TuningEvent::Kind::kFinished, rec.theta_new);
   fin.evaluations = rec.evaluations;
   fin.fitness_before = rec.fitness_before;
   fin.fitness_after = rec.fitness_after;
   fin.message = rec.message;
-  if (to_apply) {
+  if (rec.handovers > 0) {
     rec.applied = true;
-    rec.expected_version = job.version + 1;
+    rec.expected_version = rec.base_version + rec.handovers - rec.handovers_replaced;
     fin.params_version = rec.expected_version;
   }
-  // The record goes in before the swap is handed over, so that the hook can time the swap; the
-  // job counts as running until its last event is out, so events of two jobs never interleave.
   storeRecord(std::move(rec));
-  if (to_apply) apply_(std::make_shared<const VoParams>(*to_apply));
   publish_(fin);
   endJob();
 }
 
+void OnlineTuner::handOver(const Job& job, JobRecord& rec, const VoParams& theta) {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    if (rec.handovers == 0) awaiting_ = Awaiting{job.id, job.version, job.trigger_time, -1};
+  }
+  rec.theta_new = theta;
+  const bool replaced = apply_(std::make_shared<const VoParams>(theta));
+  ++rec.handovers;
+  rec.handovers_replaced += replaced ? 1 : 0;
+  std::lock_guard<std::mutex> lk(mu_);
+  ++counters_.handovers;
+  counters_.handovers_replaced += replaced ? 1 : 0;
+}
+
 void OnlineTuner::storeRecord(JobRecord rec) {
   std::lock_guard<std::mutex> lk(mu_);
+  if (awaiting_ && awaiting_->job_id == rec.job_id) {
+    if (awaiting_->applied_ms >= 0) rec.trigger_to_applied_ms = awaiting_->applied_ms;
+    awaiting_.reset();
+  }
   if (rec.aborted) ++counters_.aborted;
   if (rec.applied) {
     ++counters_.applied;

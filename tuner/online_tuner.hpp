@@ -88,7 +88,7 @@ struct OnlineTunerOptions {
   /// alone are not a reason to change the parameters.
   double min_shortfall_gain = 0.02;
   uint64_t seed = 1;            ///< PSO seed of job k is seed + k
-  int nice = 0;                 ///< niceness of the tuner's threads (Linux; 0 = unchanged, see README_online.md)
+  int nice = 19;                ///< niceness of the tuner's threads (Linux; 0 = unchanged; see README_online.md)
   /// Extra wait reserved for the swap: the VO applies new parameters before its next frame.
   /// < 0: estimate from recent frame times (p90 of the last 30), else this many milliseconds.
   double swap_reserve_ms = -1;
@@ -101,6 +101,13 @@ struct OnlineTunerOptions {
   /// false = dry run: jobs run and publish their events, but nothing is handed to the VO (to
   /// watch what the tuner would do, and to measure its load on unchanged parameters).
   bool apply = true;
+  /// Hand the incumbent best to the VO as soon as a PSO iteration yields one that passes the
+  /// apply rule (min_gain and, for the self-supervised fitness, min_shortfall_gain), then go on
+  /// searching; at the end the final best replaces it when it differs. Every frame the job
+  /// spends on the old parameters is a frame tracked on too few keypoints: on the darkened fr1_xyz
+  /// frames, applying after ~70 ms instead of ~250 ms took the ATE from 0.083 to 0.028 m
+  /// (README_online.md). false = apply once, at the end of the job.
+  bool apply_early = true;
 
   /// Return to the off-line best when the scene is rich again: after `window` frames in a row
   /// with at least `restore_survivors` survivors under parameters the tuner changed (and the
@@ -146,7 +153,11 @@ struct JobRecord {
   int tables_built = 0, tables_cached = 0;  ///< distance tables the job built / found prewarmed
   double redetect_ms = 0, tables_ms = 0;
   double before_eval_ms = 0;       ///< scoring the parameters in force (builds the caches)
-  int expected_version = -1;       ///< params_version the applied set gets
+  int expected_version = -1;       ///< params_version in force once the job's last hand-over is swapped in
+  int base_version = 0;            ///< params_version in force at the trigger
+  int handovers = 0;               ///< parameter sets handed to the VO (2 = an early one, then the final best)
+  int handovers_replaced = 0;      ///< of those, replaced before the VO took them
+  int early_evaluations = -1;      ///< evaluations when the early hand-over was made (-1: none)
   std::vector<VoParams> initial_swarm;  ///< the PSO's particles before the first move, in particle order
   int seeds_reused = 0;            ///< seeds not evaluated again (equal to the parameters in force)
   std::chrono::steady_clock::time_point trigger_time;  ///< when the hook saw the triggering frame
@@ -154,7 +165,8 @@ struct JobRecord {
 
 class OnlineTuner {
  public:
-  using ApplyFn = std::function<void(std::shared_ptr<const VoParams>)>;
+  /// Hands a set to the VO; returns true when it replaced a set the VO had not taken yet.
+  using ApplyFn = std::function<bool(std::shared_ptr<const VoParams>)>;
   using PublishFn = std::function<void(TuningEvent)>;
 
   /// `offline_best`: the parameters the run started with (particle 0 of every job). `apply`
@@ -186,6 +198,8 @@ class OnlineTuner {
     uint64_t skipped_cooldown = 0;
     uint64_t skipped_window = 0;  ///< too few frames in the window
     uint64_t applied = 0;         ///< jobs that applied new parameters
+    uint64_t handovers = 0;       ///< parameter sets handed to the VO (a job may hand over an early best, then its final)
+    uint64_t handovers_replaced = 0;  ///< of those, replaced by a later one before the VO took them
     uint64_t aborted = 0;
     uint64_t prewarmed = 0;       ///< distance tables built ahead of jobs
     uint64_t restore_checks = 0;  ///< jobs that checked the off-line best (counted in launched)
@@ -224,6 +238,7 @@ class OnlineTuner {
     bool restore = false;
   };
   void runJob(const Job& job);
+  void handOver(const Job& job, JobRecord& rec, const VoParams& theta);
   void storeRecord(JobRecord rec);
   void endJob();
   TuningEvent eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const;
@@ -253,6 +268,14 @@ class OnlineTuner {
   std::vector<VoParams> previous_bests_;  // most recent first
   std::map<int, std::pair<uint64_t, VoParams>> versions_;
   int last_version_ = -1;
+  // The running job's first hand-over, timed by the hook when the VO swaps it in.
+  struct Awaiting {
+    int64_t job_id = 0;
+    int base_version = 0;
+    std::chrono::steady_clock::time_point trigger_time;
+    double applied_ms = -1;
+  };
+  std::optional<Awaiting> awaiting_;
   int64_t next_job_id_ = 1;
   std::vector<double> recent_frame_ms_;  // ring of the last 30 VO frame times
   size_t recent_pos_ = 0;

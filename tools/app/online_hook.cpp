@@ -11,7 +11,7 @@ namespace rgbdvo {
 
 std::shared_ptr<OnlineTuner> attachOnlineTuner(Runtime& rt, const VoParams& offline_best, const OnlineTunerOptions& options) {
   auto tuner = std::make_shared<OnlineTuner>(
-      rt.camera(), offline_best, options, [&rt](std::shared_ptr<const VoParams> p) { rt.setPendingParams(std::move(p)); },
+      rt.camera(), offline_best, options, [&rt](std::shared_ptr<const VoParams> p) { return rt.setPendingParams(std::move(p)); },
       [&rt](TuningEvent e) { rt.postTuningEvent(std::move(e)); });
   OnlineTuner* t = tuner.get();
   // Hooks run on the VO thread, where reading the odometry is allowed.
@@ -37,6 +37,7 @@ OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_
   o.knob = parseSecondKnob(cfg.online_knob);
   o.tune_ransac = cfg.online_tune_ransac;
   o.nice = cfg.online_nice;
+  o.apply_early = cfg.online_apply_early;
   o.fitness.kind = parseWindowFitness(cfg.online_fitness);
   o.fitness.target_survivors = cfg.online_target_survivors;
   if (o.fitness.kind == WindowFitness::kRpe) o.fitness.ground_truth = ground_truth;

@@ -174,12 +174,15 @@ void Runtime::requestStop() {
   if (!stop_.exchange(true)) queue_->stop();
 }
 
-void Runtime::setPendingParams(std::shared_ptr<const VoParams> p) {
+bool Runtime::setPendingParams(std::shared_ptr<const VoParams> p) {
+  bool replaced;
   {
     std::lock_guard<std::mutex> lk(pending_mu_);
+    replaced = pending_ != nullptr;
     pending_ = std::move(p);
   }
   queue_->poke();
+  return replaced;
 }
 
 void Runtime::postTuningEvent(TuningEvent e) {

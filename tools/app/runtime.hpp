@@ -141,8 +141,9 @@ class Runtime {
   bool stopRequested() const { return stop_.load(); }
 
   /// Thread-safe: the VO thread applies `p` between frames with Odometry::setParams (the latest
-  /// pending set wins; an invalid set is rejected with a warning and counted).
-  void setPendingParams(std::shared_ptr<const VoParams> p);
+  /// pending set wins; an invalid set is rejected with a warning and counted). Returns true when
+  /// it replaced a pending set the VO had not taken yet.
+  bool setPendingParams(std::shared_ptr<const VoParams> p);
   /// Thread-safe: queued and delivered to sinks and tuning-event sinks on the VO thread.
   void postTuningEvent(TuningEvent e);
 

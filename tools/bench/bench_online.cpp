@@ -433,6 +433,17 @@ RunOut runOnce(const Scenario& sc, const Settings& st, bool online, bool paced, 
   return out;
 }
 
+// Translational RPE RMSE between consecutive frames (all pairs), metres: local accuracy, which
+// the ATE (one alignment over the whole run) mixes with drift accumulated anywhere.
+double rpe1Of(const Scenario& sc, const Trajectory& est) {
+  if (sc.gt.empty()) return std::nan("");
+  try {
+    return computeRpeFrames(sc.gt, est, 1, 0.02, true).trans_rmse_m;
+  } catch (const std::exception&) {
+    return std::nan("");
+  }
+}
+
 double ateOf(const Scenario& sc, const Trajectory& est) {
   if (sc.gt.empty()) return std::nan("");
   try {
@@ -447,11 +458,11 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
             << ", trigger < " << st.online.trigger_survivors << ", window " << st.online.window << ", budget "
             << st.online.budget_ms << " ms, " << st.online.threads << " tuner thread(s), " << st.online.particles
             << " particles x " << st.online.iterations << " iterations, knob " << toString(st.online.knob) << ", fitness "
-            << toString(st.online.fitness.kind) << ", nice " << st.online.nice << "\n";
+            << toString(st.online.fitness.kind) << ", nice " << st.online.nice << ", apply early " << st.online.apply_early << "\n";
   for (const Scenario& sc : scs) {
     std::vector<double> ate_off, ate_on, surv_off, surv_on, low_off, low_on, t_applied, lat_ratio, lat_busy, lat_idle,
         hook_p99, jobs_n, applied_n, trig_n;
-    std::vector<double> tau_final, ate_ratio, ate_floor, restore_n;
+    std::vector<double> tau_final, ate_ratio, ate_floor, restore_n, pooled_busy, pooled_paired, rpe_off, rpe_on;
     for (int rep = 0; rep < st.reps; ++rep) {
       // Repetition k runs both with VO seed k + 1: the spread over repetitions includes the
       // RANSAC seed's effect, the pair within a repetition differs only by the tuner.
@@ -470,7 +481,8 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
       OnlineTunerOptions never = st.online;
       never.trigger_survivors = 1;
       never.restore = false;
-      ate_floor.push_back(ateOf(sc, runOnce(sc, sr, false, false, 1.0, &never).est));
+      const RunOut floor_run = runOnce(sc, sr, false, false, 1.0, &never);
+      ate_floor.push_back(ateOf(sc, floor_run.est));
       if (st.verbose && rep == 0) {
         std::cout << "    per frame (seq: survivors without / with @version):";
         for (size_t i = 0; i < on.frames.size() && i < off.frames.size(); ++i)
@@ -487,6 +499,8 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
                     << j.theta_new.tau_a << ", " << j.duration_ms << " ms, applied " << j.applied << " at "
                     << j.trigger_to_applied_ms << " ms: " << j.message << "\n";
       }
+      rpe_off.push_back(rpe1Of(sc, off.est));
+      rpe_on.push_back(rpe1Of(sc, on.est));
       ate_off.push_back(ateOf(sc, off.est));
       ate_on.push_back(ateOf(sc, on.est));
       ate_ratio.push_back(ate_on.back() / ate_off.back());
@@ -513,24 +527,33 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
         low_off.push_back(lo);
         low_on.push_back(ln);
       }
-      // Latency while a job runs (frame entirely inside a job) vs idle (no job overlaps it).
-      std::vector<double> busy, idle;
+      // Latency while a job runs, paired: frames entirely inside a job that still run the
+      // off-line parameters (the first version) against the same frames (same seq, same
+      // parameters, same detection floor) of the floor-only run, which has no tuner. Comparing
+      // with other ("idle") frames of the same run would compare different frame contents.
+      std::map<uint64_t, double> floor_ms;
+      for (const auto& f : floor_run.frames) floor_ms[f.seq] = f.process_ms;
+      const int v0 = on.frames.empty() ? 0 : on.frames.front().version;
+      std::vector<double> busy, paired;
       for (const auto& f : on.frames) {
+        if (f.version != v0 || !floor_ms.count(f.seq)) continue;
         const auto start = f.end - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(f.process_ms));
-        bool inside = false, overlaps = false;
+        bool inside = false;
         for (const auto& j : on.jobs) {
           const auto js = j.trigger_time;
           const auto je = js + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(j.duration_ms));
           if (start >= js && f.end <= je) inside = true;
-          if (start < je && f.end > js) overlaps = true;
         }
-        if (inside) busy.push_back(f.process_ms);
-        else if (!overlaps) idle.push_back(f.process_ms);
+        if (!inside) continue;
+        busy.push_back(f.process_ms);
+        paired.push_back(floor_ms[f.seq]);
       }
-      if (busy.size() >= 3 && idle.size() >= 3) {
+      pooled_busy.insert(pooled_busy.end(), busy.begin(), busy.end());
+      pooled_paired.insert(pooled_paired.end(), paired.begin(), paired.end());
+      if (busy.size() >= 3) {
         lat_busy.push_back(quant(busy, 0.99));
-        lat_idle.push_back(quant(idle, 0.99));
-        lat_ratio.push_back(quant(busy, 0.99) / quant(idle, 0.99));
+        lat_idle.push_back(quant(paired, 0.99));
+        lat_ratio.push_back(quant(busy, 0.99) / quant(paired, 0.99));
       }
       hook_p99.push_back(quant(on.hook_ms, 0.99));
       if (!on.frames.empty()) {
@@ -555,11 +578,16 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
     std::cout << "    survivors after the first trigger (mean per frame): without " << spread(surv_off) << ", with "
               << spread(surv_on) << "; frames below the trigger: without " << spread(low_off) << ", with "
               << spread(low_on) << "\n";
+    std::cout << "    RPE 1 frame trans rmse m: without " << spread(rpe_off, 4) << ", with the tuner " << spread(rpe_on, 4) << "\n";
     std::cout << "    ATE rmse m: without " << spread(ate_off, 4) << ", detection floor only " << spread(ate_floor, 4)
               << ", with the tuner " << spread(ate_on, 4)
               << "; with/without per repetition " << spread(ate_ratio) << "\n";
-    std::cout << "    VO latency p99 ms: while a job runs " << spread(lat_busy) << ", idle " << spread(lat_idle)
-              << ", ratio " << spread(lat_ratio) << " (" << lat_ratio.size() << " reps with enough frames); hook p99 "
+    std::cout << "    VO latency p99 ms over the frames inside a job (off-line parameters): with the job " << spread(lat_busy)
+              << ", same frames without a tuner " << spread(lat_idle) << ", ratio " << spread(lat_ratio) << " ("
+              << lat_ratio.size() << " reps with >= 3 such frames); pooled over all reps: " << pooled_busy.size() << " frames, p99 "
+              << (pooled_busy.empty() ? std::nan("") : quant(pooled_busy, 0.99)) << " vs "
+              << (pooled_paired.empty() ? std::nan("") : quant(pooled_paired, 0.99)) << " ms, ratio "
+              << (pooled_busy.empty() ? std::nan("") : quant(pooled_busy, 0.99) / quant(pooled_paired, 0.99)) << "; hook p99 "
               << spread(hook_p99, 2) << " ms\n";
   }
 }
@@ -678,14 +706,14 @@ int main(int argc, char** argv) {
     if (cli::wantsHelp(args)) {
       std::cout << "usage: bench_online [--data DIR] [--study floor,knob,cost,online,latency,paced] [--reps N]\n"
                    "  [--scenarios LIST] [--params P] [--threads N] [--budget-ms MS] [--knob K] [--fitness self|rpe]\n"
-                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N]\n"
-                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N]\n"
+                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1]\n"
+                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N (1; 0 = OpenCV default)]\n"
                    "  [--verbose] [--write-tum DIR (writes the one scenario as a TUM folder and exits)]\n";
       return 0;
     }
     cli::Args a(args, {"verbose"}, {"data", "study", "reps", "scenarios", "params", "threads", "budget-ms", "knob", "fitness",
                            "trigger", "cooldown-s", "nice", "window", "particles", "iterations", "tau-lo", "tau-hi",
-                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum"});
+                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum", "apply-early"});
     Settings st;
     st.data = a.get("data", std::getenv("RGBDVO_DATA") ? std::getenv("RGBDVO_DATA") : "../shared/data");
     st.reps = static_cast<int>(a.getInt("reps", 3));
@@ -697,17 +725,18 @@ int main(int argc, char** argv) {
     st.online.fitness.kind = parseWindowFitness(a.get("fitness", "self"));
     st.online.trigger_survivors = static_cast<int>(a.getInt("trigger", 50));
     st.online.cooldown_s = a.getDouble("cooldown-s", 2.0);
-    st.online.nice = static_cast<int>(a.getInt("nice", 0));
+    st.online.nice = static_cast<int>(a.getInt("nice", st.online.nice));
     st.online.window = static_cast<int>(a.getInt("window", 10));
-    st.online.particles = static_cast<int>(a.getInt("particles", 12));
-    st.online.iterations = static_cast<int>(a.getInt("iterations", 5));
+    st.online.particles = static_cast<int>(a.getInt("particles", st.online.particles));
+    st.online.iterations = static_cast<int>(a.getInt("iterations", st.online.iterations));
+    st.online.apply_early = a.getInt("apply-early", st.online.apply_early ? 1 : 0) != 0;
     st.online.tau_lo = a.getDouble("tau-lo", st.online.tau_lo);
     st.online.tau_hi = a.getDouble("tau-hi", st.online.tau_hi);
     st.online.seed = static_cast<uint64_t>(a.getInt("seed", 1));
     st.online.min_window = std::min(st.online.min_window, st.online.window);
     st.verbose = a.flag("verbose");
-    st.cv_threads = static_cast<int>(a.getInt("cv-threads", -1));
-    if (st.cv_threads >= 0) cv::setNumThreads(st.cv_threads);
+    st.cv_threads = static_cast<int>(a.getInt("cv-threads", 1));  // as rgbdvo run --online (online_tuner.opencv_threads)
+    if (st.cv_threads > 0) cv::setNumThreads(st.cv_threads);
     DarkOptions dark;
     dark.gain = a.getDouble("dark-gain", dark.gain);
     dark.blur = a.getDouble("dark-blur", dark.blur);
