@@ -4,12 +4,15 @@
 //   floor   live VO cost of detecting at the tuner's floor (detect_floor_tau = tau_lo) and
 //           selecting by response, vs detecting at tau_A: both odometries process every frame,
 //           in alternating order, so machine load hits both alike; ratio per frame.
+//   cvthreads  the live VO's ms/frame with 1 OpenCV thread (online_tuner.opencv_threads: the
+//           tuner gets the other core) vs OpenCV's default, per frame, alternating.
 //   knob    which second AKAZE knob moves the surviving-keypoint count more on low-texture
 //           frames: mean survivors over windows for each sublevels / diffusivity / octaves value.
 //   cost    what a job's pieces cost: scoring the parameters in force on a cold window (distance
 //           tables), a warm candidate, one re-detection per frame for another knob value.
 //   online  replay with and without the tuner: triggers, trigger-to-applied (median, max),
-//           survivors after the first trigger, ATE, VO latency p99 while a job runs vs idle.
+//           survivors after the first trigger, RPE per frame, ATE, and the VO latency p99 of
+//           the frames inside a job against the same frames of the run without the tuner.
 //   latency jobs back to back on unchanged parameters (dry run) vs no tuner: VO p99 ratio.
 //   paced   paced replay: dropped frames with and without the tuner.
 // Scenarios (--scenarios): NAME = tum folder under --data (tum_fr1_rpy, tum_fr1_xyz), NAME-dark
@@ -17,7 +20,7 @@
 // --dark-blur: texture removed, the stand-in for the synthetic low-texture scenario), or
 // synth:NAME (drivers' synthetic scenarios, when built).
 //
-//   build/bin/bench_online [--data DIR] [--study floor,knob,cost,online] [--reps N]
+//   build/bin/bench_online [--data DIR] [--study floor,cvthreads,knob,cost,online] [--reps N]
 //       [--scenarios tum_fr1_rpy,tum_fr1_rpy-dark,tum_fr1_xyz] [--params op2] [--threads 1]
 //       [--budget-ms 1000] [--knob none|sublevels|diffusivity|octaves] [--cv-threads N]
 //       [--fitness self|rpe] [--trigger 50] [--cooldown-s 2] [--nice 5]
@@ -225,6 +228,46 @@ void studyFloor(const Settings& st, const std::vector<Scenario>& scs) {
               << "; keypoints with depth " << std::setprecision(4) << median(kp_plain) << " -> floor set "
               << median(kp_floor) << "  (" << st.reps << " reps, " << sc.frames.size() << " frames)\n";
   }
+}
+
+// ---------------------------------------------------------------------------- cvthreads study
+// What giving the tuner a core costs the VO: ms/frame of the live VO (floor on, no tuner) with
+// OpenCV at one thread vs OpenCV's default, frame by frame, the order alternating.
+void studyCvThreads(const Settings& st, const std::vector<Scenario>& scs) {
+  const int dflt = cv::getNumberOfCPUs();
+  std::cout << "\n== cvthreads: live VO ms/frame (floor on, no tuner) with 1 OpenCV thread vs " << dflt
+            << " (params " << st.params_name << ")\n";
+  const int before = cv::getNumThreads();
+  for (const Scenario& sc : scs) {
+    std::vector<double> ratio_med, ms_one, ms_all, p99_one, p99_all;
+    for (int rep = 0; rep < st.reps; ++rep) {
+      Odometry one(sc.cam, withDetectionFloor(st.params, st.online)), all(sc.cam, withDetectionFloor(st.params, st.online));
+      std::vector<double> ratios, a_ms, b_ms;
+      for (size_t i = 0; i < sc.frames.size(); ++i) {
+        double ta = 0, tb = 0;
+        for (int k = 0; k < 2; ++k) {
+          const bool first_one = (i + rep) % 2 == 0;
+          const bool run_one = (k == 0) == first_one;
+          cv::setNumThreads(run_one ? 1 : dflt);
+          const auto t = Clock::now();
+          (run_one ? one : all).process(sc.frames[i]);
+          (run_one ? ta : tb) = msSince(t);
+        }
+        ratios.push_back(ta / tb);
+        a_ms.push_back(ta);
+        b_ms.push_back(tb);
+      }
+      ratio_med.push_back(median(ratios));
+      ms_one.push_back(median(a_ms));
+      ms_all.push_back(median(b_ms));
+      p99_one.push_back(quant(a_ms, 0.99));
+      p99_all.push_back(quant(b_ms, 0.99));
+    }
+    std::cout << "  " << std::left << std::setw(22) << sc.name << std::right << " median ms/frame 1 thread " << spread(ms_one)
+              << ", " << dflt << " threads " << spread(ms_all) << ", ratio (median of per-frame ratios) " << spread(ratio_med)
+              << "; p99 " << spread(p99_one) << " vs " << spread(p99_all) << "  (" << st.reps << " reps)\n";
+  }
+  cv::setNumThreads(before);
 }
 
 // -------------------------------------------------------------------------------- knob study
@@ -704,7 +747,7 @@ int main(int argc, char** argv) {
   try {
     std::vector<std::string> args(argv + 1, argv + argc);
     if (cli::wantsHelp(args)) {
-      std::cout << "usage: bench_online [--data DIR] [--study floor,knob,cost,online,latency,paced] [--reps N]\n"
+      std::cout << "usage: bench_online [--data DIR] [--study floor,cvthreads,knob,cost,online,latency,paced] [--reps N]\n"
                    "  [--scenarios LIST] [--params P] [--threads N] [--budget-ms MS] [--knob K] [--fitness self|rpe]\n"
                    "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1]\n"
                    "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N (1; 0 = OpenCV default)]\n"
@@ -748,7 +791,7 @@ int main(int argc, char** argv) {
     }
     if (std::string e = st.online.validate(); !e.empty()) throw cli::UsageError(e);
 
-    std::string studies = a.get("study", "floor,knob,cost,online,latency,paced");
+    std::string studies = a.get("study", "floor,cvthreads,knob,cost,online,latency,paced");
     auto wants = [&](const std::string& s) { return ("," + studies + ",").find("," + s + ",") != std::string::npos; };
     auto load = [&](const std::string& list) {
       std::vector<Scenario> v;
@@ -768,6 +811,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (wants("floor")) studyFloor(st, scs);
+    if (wants("cvthreads")) studyCvThreads(st, scs);
     if (wants("knob")) {
       std::vector<Scenario> hard;
       for (const auto& s : scs)
