@@ -188,6 +188,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "online_tuner.knob") rc.online_knob = v2.as<std::string>();
         else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
         else if (full == "online_tuner.apply_early") rc.online_apply_early = boolean();
+        else if (full == "online_tuner.cpu") rc.online_cpu = v2.as<std::string>();
         else if (full == "online_tuner.fitness") rc.online_fitness = v2.as<std::string>();
         else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);
         else if (full == "online_tuner.nice") rc.online_nice = static_cast<int>(num(-20, 19));

@@ -59,7 +59,10 @@ struct RunConfig {
   double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
   int online_nice = 19;                ///< niceness of the tuner threads (Linux; 0 = unchanged)
   bool online_apply_early = true;      ///< hand the first improving best to the VO at once, then refine
-  int online_opencv_threads = 1;       ///< OpenCV threads of the process with the tuner on (0 = OpenCV's default)
+  /// Pin the tuner's threads: "auto" = the last CPU when opencv_threads is 1 and there are >= 2
+  /// CPUs (the VO then keeps the others), "none", or a CPU number.
+  std::string online_cpu = "auto";
+  int online_opencv_threads = 0;       ///< OpenCV threads of the process with the tuner on (0 = OpenCV's default; 1 = the tuner gets a core)
 };
 
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.

@@ -29,5 +29,8 @@ online_tuner:
   fitness: self                 # self (self-supervised) | rpe (window RPE; needs ground truth)
   target_survivors: 250         # survivors a frame should keep (the fitness' shortfall term)
   nice: 19                      # niceness of the tuner threads (Linux; the VO thread wins a shared core)
-  opencv_threads: 1             # OpenCV threads with the tuner on: 1 = the VO keeps one core, the tuner
-                                # the other (0 = OpenCV's default, all cores, shared with the tuner)
+  opencv_threads: 0             # OpenCV threads with the tuner on: 0 = OpenCV's default (the VO on every
+                                # core, the niced tuner in the gaps); 1 = AKAZE on one core, the tuner on
+                                # the other: jobs apply sooner, the VO is ~1.35x slower (README_online.md)
+  cpu: auto                     # pin the tuner's threads: auto (the last CPU when opencv_threads is 1),
+                                # none, or a CPU number

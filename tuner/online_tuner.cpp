@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #ifdef __linux__
+#include <sched.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <unistd.h>
@@ -30,15 +31,23 @@ Clock::duration fromMs(double ms) {
 }
 
 // Lowers the calling thread's priority once (Linux: niceness is per thread), so that the VO
-// thread wins a shared core.
-void lowerThreadPriority(int nice) {
+// thread wins a shared core, and pins it to CPU `cpu` when cpu >= 0 (and the CPU exists).
+void lowerThreadPriority(int nice, int cpu) {
 #ifdef __linux__
   thread_local bool done = false;
-  if (done || nice == 0) return;
+  if (done) return;
   done = true;
-  setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice);
+  const auto tid = static_cast<pid_t>(syscall(SYS_gettid));
+  if (nice != 0) setpriority(PRIO_PROCESS, static_cast<id_t>(tid), nice);
+  if (cpu >= 0 && cpu < CPU_SETSIZE) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(cpu, &set);
+    sched_setaffinity(tid, sizeof(set), &set);  // fails harmlessly when the CPU is not ours
+  }
 #else
   (void)nice;
+  (void)cpu;
 #endif
 }
 
@@ -62,9 +71,9 @@ class JobObjective : public BatchObjective {
  public:
   JobObjective(const WindowEvaluator& ev, const SearchSpace& space, const VoParams& base, ThreadPool* pool,
                Clock::time_point search_end, const std::atomic<bool>& cancel, double first_estimate_ms,
-               double detect_ms_per_frame, int nice)
+               double detect_ms_per_frame, int nice, int cpu)
       : ev_(ev), space_(space), base_(base), pool_(pool), end_(search_end), cancel_(cancel),
-        est_ms_(first_estimate_ms), detect_ms_(detect_ms_per_frame), nice_(nice) {}
+        est_ms_(first_estimate_ms), detect_ms_(detect_ms_per_frame), nice_(nice), cpu_(cpu) {}
 
   std::vector<Evaluation> evaluate(const std::vector<Eigen::VectorXd>& xs, const Deadline& deadline) override {
     std::vector<Evaluation> out(xs.size());
@@ -84,7 +93,7 @@ class JobObjective : public BatchObjective {
       Evaluation* pe = &e;
       const bool queued = pool_->submit(
           [this, pe, &deadline, &done] {
-            lowerThreadPriority(nice_);
+            lowerThreadPriority(nice_, cpu_);
             runOne(*pe, deadline);
             done();
           },
@@ -166,6 +175,7 @@ class JobObjective : public BatchObjective {
   double est_ms_;
   const double detect_ms_;
   const int nice_;
+  const int cpu_;
   std::array<double, 4> recent_{};
   size_t recent_n_ = 0;
   int skipped_ = 0;
@@ -410,9 +420,9 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     const AkazeKey key{wf.akaze_octaves, wf.akaze_sublevels, wf.akaze_diffusivity};
     const int cap = opt_.fitness.max_keypoints;
     auto cache = table_cache_;
-    const int nice = opt_.nice;
-    job_pool_->trySubmit([this, a, b, sa, sb, key, cap, cache, nice] {
-      lowerThreadPriority(nice);
+    const int nice = opt_.nice, cpu = opt_.cpu;
+    job_pool_->trySubmit([this, a, b, sa, sb, key, cap, cache, nice, cpu] {
+      lowerThreadPriority(nice, cpu);
       if (cancel_.load() || cache->find(sa, sb, key, cap)) return;
       auto t = std::make_shared<const DistanceTable>(*strongest(a, cap), *strongest(b, cap));
       cache->put(sa, sb, key, cap, std::move(t));
@@ -522,7 +532,7 @@ TuningEvent OnlineTuner::eventBase(const Job& job, TuningEvent::Kind kind, const
 }
 
 void OnlineTuner::runJob(const Job& job) {
-  lowerThreadPriority(opt_.nice);
+  lowerThreadPriority(opt_.nice, opt_.cpu);
   const int now_active = ++active_jobs_;
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -609,7 +619,7 @@ void OnlineTuner::runJob(const Job& job) {
     // candidates reuse them), with a margin; replaced by measured times after the first candidate.
     const WindowEvaluator::Stats st0 = ev.stats();
     const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
-    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, first_estimate_ms, detect_ms, opt_.nice);
+    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, first_estimate_ms, detect_ms, opt_.nice, opt_.cpu);
 
     PsoOptions pso;
     pso.particles = opt_.particles;

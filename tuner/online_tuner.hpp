@@ -89,6 +89,7 @@ struct OnlineTunerOptions {
   double min_shortfall_gain = 0.02;
   uint64_t seed = 1;            ///< PSO seed of job k is seed + k
   int nice = 19;                ///< niceness of the tuner's threads (Linux; 0 = unchanged; see README_online.md)
+  int cpu = -1;                 ///< pin the tuner's threads to this CPU (Linux; -1 = not pinned)
   /// Extra wait reserved for the swap: the VO applies new parameters before its next frame.
   /// < 0: estimate from recent frame times (p90 of the last 30), else this many milliseconds.
   double swap_reserve_ms = -1;

@@ -6,6 +6,8 @@
 #include <iomanip>
 #include <sstream>
 #include <stdexcept>
+#include <string>
+#include <thread>
 
 namespace rgbdvo {
 
@@ -38,6 +40,23 @@ OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_
   o.tune_ransac = cfg.online_tune_ransac;
   o.nice = cfg.online_nice;
   o.apply_early = cfg.online_apply_early;
+  if (cfg.online_cpu == "auto") {
+    const unsigned n = std::thread::hardware_concurrency();
+    o.cpu = cfg.online_opencv_threads == 1 && n >= 2 ? static_cast<int>(n) - 1 : -1;
+  } else if (cfg.online_cpu == "none") {
+    o.cpu = -1;
+  } else {
+    size_t used = 0;
+    int c = -1;
+    try {
+      c = std::stoi(cfg.online_cpu, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != cfg.online_cpu.size() || c < 0)
+      throw std::invalid_argument("online_tuner.cpu = " + cfg.online_cpu + ": must be auto, none or a CPU number >= 0");
+    o.cpu = c;
+  }
   o.fitness.kind = parseWindowFitness(cfg.online_fitness);
   o.fitness.target_survivors = cfg.online_target_survivors;
   if (o.fitness.kind == WindowFitness::kRpe) o.fitness.ground_truth = ground_truth;

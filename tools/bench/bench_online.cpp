@@ -749,14 +749,14 @@ int main(int argc, char** argv) {
     if (cli::wantsHelp(args)) {
       std::cout << "usage: bench_online [--data DIR] [--study floor,cvthreads,knob,cost,online,latency,paced] [--reps N]\n"
                    "  [--scenarios LIST] [--params P] [--threads N] [--budget-ms MS] [--knob K] [--fitness self|rpe]\n"
-                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1]\n"
-                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N (1; 0 = OpenCV default)]\n"
+                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1] [--tuner-cpu N (-1 = not pinned)]\n"
+                   "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N (0 = OpenCV default, as rgbdvo run --online)]\n"
                    "  [--verbose] [--write-tum DIR (writes the one scenario as a TUM folder and exits)]\n";
       return 0;
     }
     cli::Args a(args, {"verbose"}, {"data", "study", "reps", "scenarios", "params", "threads", "budget-ms", "knob", "fitness",
                            "trigger", "cooldown-s", "nice", "window", "particles", "iterations", "tau-lo", "tau-hi",
-                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum", "apply-early"});
+                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum", "apply-early", "tuner-cpu"});
     Settings st;
     st.data = a.get("data", std::getenv("RGBDVO_DATA") ? std::getenv("RGBDVO_DATA") : "../shared/data");
     st.reps = static_cast<int>(a.getInt("reps", 3));
@@ -773,12 +773,13 @@ int main(int argc, char** argv) {
     st.online.particles = static_cast<int>(a.getInt("particles", st.online.particles));
     st.online.iterations = static_cast<int>(a.getInt("iterations", st.online.iterations));
     st.online.apply_early = a.getInt("apply-early", st.online.apply_early ? 1 : 0) != 0;
+    st.online.cpu = static_cast<int>(a.getInt("tuner-cpu", st.online.cpu));
     st.online.tau_lo = a.getDouble("tau-lo", st.online.tau_lo);
     st.online.tau_hi = a.getDouble("tau-hi", st.online.tau_hi);
     st.online.seed = static_cast<uint64_t>(a.getInt("seed", 1));
     st.online.min_window = std::min(st.online.min_window, st.online.window);
     st.verbose = a.flag("verbose");
-    st.cv_threads = static_cast<int>(a.getInt("cv-threads", 1));  // as rgbdvo run --online (online_tuner.opencv_threads)
+    st.cv_threads = static_cast<int>(a.getInt("cv-threads", 0));  // as rgbdvo run --online (online_tuner.opencv_threads)
     if (st.cv_threads > 0) cv::setNumThreads(st.cv_threads);
     DarkOptions dark;
     dark.gain = a.getDouble("dark-gain", dark.gain);
