@@ -242,6 +242,8 @@ std::string OnlineTunerOptions::validate() const {
   else if (!(min_gain >= 0)) os << "min_gain = " << min_gain << ": must be >= 0";
   else if (!(min_shortfall_gain >= 0)) os << "min_shortfall_gain = " << min_shortfall_gain << ": must be >= 0";
   else if (restore_survivors < 0) os << "restore_survivors = " << restore_survivors << ": must be >= 0";
+  else if (restore_frames < 2 || restore_frames > window)
+    os << "restore_frames = " << restore_frames << ": must be in [2, window = " << window << "]";
   else if (!(restore_max_shortfall >= 0 && restore_max_shortfall <= 1))
     os << "restore_max_shortfall = " << restore_max_shortfall << ": must be in [0, 1]";
   else if (nice < -20 || nice > 19) os << "nice = " << nice << ": must be in [-20, 19]";
@@ -458,7 +460,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   if (r.survivors() >= opt_.trigger_survivors) {
     // Plenty of survivors for a whole window with parameters the tuner changed: check whether
     // the off-line best would do again (a one-candidate job).
-    if (!opt_.restore || high_streak_ < opt_.window || running_.load() || r.utime < cooldown_until_utime_ ||
+    if (!opt_.restore || high_streak_ < opt_.restore_frames || running_.load() ||
         sameOnDims(*restore_space_, in_force, offline_best_))
       return;
     restore = true;
@@ -557,7 +559,7 @@ void OnlineTuner::runJob(const Job& job) {
 
   rec.restore = job.restore;
   TuningEvent started = eventBase(job, TuningEvent::Kind::kStarted, job.in_force);
-  started.message = job.restore ? "restore check: " + std::to_string(opt_.window) + " frames with at least " +
+  started.message = job.restore ? "restore check: " + std::to_string(opt_.restore_frames) + " frames with at least " +
                                       std::to_string(opt_.restore_survivors) + " survivors"
                                 : "trigger: " + std::to_string(job.window.empty() ? 0 : job.window.back().survivors) +
                                       " survivors < " + std::to_string(opt_.trigger_survivors);
@@ -568,8 +570,11 @@ void OnlineTuner::runJob(const Job& job) {
     if (opt_.job_probe) opt_.job_probe(job.id);
     if (cancel_.load()) throw std::runtime_error("shutdown: job stopped before it started, nothing applied");
     if (job.restore) {
-      // One candidate: the off-line best on the searched dimensions, over the current window.
-      WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
+      // One candidate: the off-line best on the searched dimensions, over the rich frames that
+      // launched the check (the window's last restore_frames).
+      const size_t k = std::min(job.window.size(), static_cast<size_t>(opt_.restore_frames));
+      WindowEvaluator ev(std::vector<WindowFrame>(job.window.end() - static_cast<long>(k), job.window.end()), camera_,
+                         opt_.fitness, table_cache_);
       const SearchSpace space = searchSpace(ev.floorTau());
       const VoParams cand = space.apply(job.in_force, space.fromParams(offline_best_));
       const auto tb = Clock::now();

@@ -110,12 +110,14 @@ struct OnlineTunerOptions {
   /// (README_online.md). false = apply once, at the end of the job.
   bool apply_early = true;
 
-  /// Return to the off-line best when the scene is rich again: after `window` frames in a row
-  /// with at least `restore_survivors` survivors under parameters the tuner changed (and the
-  /// cooldown), a one-candidate job scores the off-line best on the window and applies it when
-  /// its survivor shortfall over all the window's frames is at most restore_max_shortfall.
+  /// Return to the off-line best when the scene is rich again: after `restore_frames` frames in
+  /// a row with at least `restore_survivors` survivors under parameters the tuner changed (not
+  /// held back by the cooldown: it is one cheap candidate, and a lowered tau_A on rich frames
+  /// costs the VO time on every frame), a one-candidate job scores the off-line best on those
+  /// frames and applies it when its survivor shortfall there is at most restore_max_shortfall.
   bool restore = true;
   int restore_survivors = 500;
+  int restore_frames = 4;       ///< 2..window
   double restore_max_shortfall = 0.05;
 
   /// Test instrumentation: called on the job thread right after STARTED (may sleep or throw).

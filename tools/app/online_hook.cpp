@@ -29,6 +29,7 @@ OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_
   o.trigger_survivors = cfg.online_trigger_survivors;
   o.window = cfg.online_window;
   o.min_window = std::min(o.min_window, o.window);
+  o.restore_frames = std::min(o.restore_frames, o.window);
   o.budget_ms = cfg.online_budget_ms;
   o.cooldown_s = cfg.online_cooldown_s;
   o.threads = cfg.online_threads;

@@ -414,6 +414,10 @@ void studyCost(const Settings& st, const std::vector<Scenario>& scs) {
   }
 }
 
+Clock::duration fromMsD(double ms) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+}
+
 // ------------------------------------------------------------------------------ online study
 
 struct FrameRec {
@@ -711,6 +715,19 @@ void studyPaced(const Settings& st, const std::vector<Scenario>& scs) {
       const RunOut on = runOnce(sc, st, true, true, stretch);
       drop_off.push_back(off.summary.counters.dropped);
       drop_on.push_back(on.summary.counters.dropped);
+      if (st.verbose) {
+        // Where the tuner run lost frames: seq gaps, with the version in force and whether a job ran.
+        for (size_t i = 1; i < on.frames.size(); ++i) {
+          if (on.frames[i].seq == on.frames[i - 1].seq + 1) continue;
+          const auto start = on.frames[i].end - fromMsD(on.frames[i].process_ms);
+          bool in_job = false;
+          for (const auto& j : on.jobs)
+            if (start < j.trigger_time + fromMsD(j.duration_ms) && on.frames[i - 1].end > j.trigger_time) in_job = true;
+          std::cout << "    rep " << rep << ": dropped seq " << on.frames[i - 1].seq + 1 << ".." << on.frames[i].seq - 1
+                    << " (version " << on.frames[i - 1].version << ", previous frame " << on.frames[i - 1].process_ms
+                    << " ms, " << (in_job ? "during a job" : "no job running") << ")\n";
+        }
+      }
       jobs.push_back(on.counters.launched);
     }
     std::cout << "  " << std::left << std::setw(22) << sc.name << std::right << " interval " << std::setprecision(3)
@@ -778,6 +795,7 @@ int main(int argc, char** argv) {
     st.online.tau_hi = a.getDouble("tau-hi", st.online.tau_hi);
     st.online.seed = static_cast<uint64_t>(a.getInt("seed", 1));
     st.online.min_window = std::min(st.online.min_window, st.online.window);
+    st.online.restore_frames = std::min(st.online.restore_frames, st.online.window);
     st.verbose = a.flag("verbose");
     st.cv_threads = static_cast<int>(a.getInt("cv-threads", 0));  // as rgbdvo run --online (online_tuner.opencv_threads)
     if (st.cv_threads > 0) cv::setNumThreads(st.cv_threads);
