@@ -112,6 +112,10 @@ OnlineTunerOptions fastOptions() {
   o.cooldown_s = 0;
   o.tau_lo = 2e-4;
   o.swap_reserve_ms = 0;
+  // Not niced: ctest runs two test processes on two cores, and a tuner at nice 19 can then be
+  // starved for a whole 26-frame stream (seen once in CI: nothing swapped in). Scheduling is
+  // measured by bench_online, not by these tests.
+  o.nice = 0;
   return o;
 }
 
