@@ -118,6 +118,8 @@ TEST_CASE("Without a multicast route, rgbdvo run --lcm udpm fails at start namin
   }
   const auto dir = tempDir("udpm_noroute");
   // A namespace with loopback down and no route: what a robot without multicast looks like.
+  // Every udpm URL in this file is used only inside `unshare -rn` (a private network namespace):
+  // here the join fails for want of a route, in inNamespace() it stays on that namespace's lo.
   const Cmd c = shell("timeout 60 unshare -rn '" + binPath("rgbdvo") + "' run --source tum:" + tumFolder() + " --frames 3 --trajectory " +
                       (dir / "t.txt").string() + " --lcm 'udpm://239.255.76.67:7667?ttl=0'");
   INFO(c.out);

@@ -414,10 +414,6 @@ void studyCost(const Settings& st, const std::vector<Scenario>& scs) {
   }
 }
 
-Clock::duration fromMsD(double ms) {
-  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
-}
-
 // ------------------------------------------------------------------------------ online study
 
 struct FrameRec {
@@ -437,6 +433,27 @@ struct RunOut {
   RunSummary summary;
   std::vector<double> hook_ms;
 };
+
+Clock::duration fromMs(double ms) {
+  return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(ms));
+}
+
+// Wall-clock spans: a frame's processing, a job from its trigger to its end.
+struct Span {
+  Clock::time_point from, to;
+};
+Span frameSpan(const FrameRec& f) { return {f.end - fromMs(f.process_ms), f.end}; }
+Span jobSpan(const JobRecord& j) { return {j.trigger_time, j.trigger_time + fromMs(j.duration_ms)}; }
+bool insideAJob(const Span& s, const std::vector<JobRecord>& jobs) {
+  for (const auto& j : jobs)
+    if (s.from >= jobSpan(j).from && s.to <= jobSpan(j).to) return true;
+  return false;
+}
+bool overlapsAJob(const Span& s, const std::vector<JobRecord>& jobs) {
+  for (const auto& j : jobs)
+    if (s.from < jobSpan(j).to && s.to > jobSpan(j).from) return true;
+  return false;
+}
 
 class RecordSink : public Sink {
  public:
@@ -583,15 +600,7 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
       const int v0 = on.frames.empty() ? 0 : on.frames.front().version;
       std::vector<double> busy, paired;
       for (const auto& f : on.frames) {
-        if (f.version != v0 || !floor_ms.count(f.seq)) continue;
-        const auto start = f.end - std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(f.process_ms));
-        bool inside = false;
-        for (const auto& j : on.jobs) {
-          const auto js = j.trigger_time;
-          const auto je = js + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double, std::milli>(j.duration_ms));
-          if (start >= js && f.end <= je) inside = true;
-        }
-        if (!inside) continue;
+        if (f.version != v0 || !floor_ms.count(f.seq) || !insideAJob(frameSpan(f), on.jobs)) continue;
         busy.push_back(f.process_ms);
         paired.push_back(floor_ms[f.seq]);
       }
@@ -667,16 +676,7 @@ void studyLatency(const Settings& st, const std::vector<Scenario>& scs) {
       for (size_t i = 0; i < on.frames.size() && i < off.frames.size(); ++i) {
         b.push_back(on.frames[i].process_ms);
         a.push_back(off.frames[i].process_ms);
-        const auto start = on.frames[i].end - std::chrono::duration_cast<Clock::duration>(
-                                                  std::chrono::duration<double, std::milli>(on.frames[i].process_ms));
-        for (const auto& j : on.jobs) {
-          const auto je = j.trigger_time + std::chrono::duration_cast<Clock::duration>(
-                                               std::chrono::duration<double, std::milli>(j.duration_ms));
-          if (start < je && on.frames[i].end > j.trigger_time) {
-            ++in_job;
-            break;
-          }
-        }
+        in_job += overlapsAJob(frameSpan(on.frames[i]), on.jobs) ? 1 : 0;
       }
       p99_on.push_back(quant(b, 0.99));
       p99_off.push_back(quant(a, 0.99));
@@ -719,10 +719,8 @@ void studyPaced(const Settings& st, const std::vector<Scenario>& scs) {
         // Where the tuner run lost frames: seq gaps, with the version in force and whether a job ran.
         for (size_t i = 1; i < on.frames.size(); ++i) {
           if (on.frames[i].seq == on.frames[i - 1].seq + 1) continue;
-          const auto start = on.frames[i].end - fromMsD(on.frames[i].process_ms);
-          bool in_job = false;
-          for (const auto& j : on.jobs)
-            if (start < j.trigger_time + fromMsD(j.duration_ms) && on.frames[i - 1].end > j.trigger_time) in_job = true;
+          // The gap: from the end of the last frame processed to the start of the next.
+          const bool in_job = overlapsAJob({on.frames[i - 1].end, frameSpan(on.frames[i]).from}, on.jobs);
           std::cout << "    rep " << rep << ": dropped seq " << on.frames[i - 1].seq + 1 << ".." << on.frames[i].seq - 1
                     << " (version " << on.frames[i - 1].version << ", previous frame " << on.frames[i - 1].process_ms
                     << " ms, " << (in_job ? "during a job" : "no job running") << ")\n";
