@@ -108,6 +108,7 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
     }
     r.status = VoStatus::kFirstFrame;
     r.ref_seq = cur.seq;
+    r.is_keyframe = true;
     ref_ = std::move(cur);
     return r;
   }
@@ -122,6 +123,7 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
       ref_ = std::move(cur);
       failed_streak_ = 0;
       r.reference_reset = true;
+      r.is_keyframe = true;
     }
     return r;
   };
@@ -180,6 +182,7 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
   r.T_world_cur = T_world_ref_ * T_ref_cur;
   T_world_ref_ = r.T_world_cur;
   ref_ = std::move(cur);
+  r.is_keyframe = true;
   failed_streak_ = 0;
   return r;
 }

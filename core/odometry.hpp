@@ -66,7 +66,8 @@ struct FrameResult {
   int raises1 = 0, raises2 = 0;
   double residual_rms_m = 0;  ///< RMS of final-Kabsch residuals over loop-2 survivors, metres
   bool reference_reset = false;
-  uint64_t ref_seq = 0;     ///< seq of the reference frame matched against
+  uint64_t ref_seq = 0;     ///< seq of the reference (keyframe) this frame was matched against
+  bool is_keyframe = false; ///< this frame became the reference that later frames are matched against
   int params_version = 0;   ///< which parameter set was in force (incremented by setParams)
   Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
   Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose

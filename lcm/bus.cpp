@@ -294,6 +294,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   o.ref_seq = static_cast<int64_t>(r.ref_seq);
   o.status = static_cast<int8_t>(r.status);
   o.reference_reset = r.reference_reset;
+  o.is_keyframe = r.is_keyframe;
   for (int i = 0; i < 3; ++i) o.translation[i] = r.T_ref_cur.translation()[i];
   quatWxyz(r.T_ref_cur.rotation(), o.orientation);
   o.n_detected = r.n_detected;
