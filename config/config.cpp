@@ -43,6 +43,13 @@ VoParams paramsFromNode(const std::string& path, const YAML::Node& map, VoParams
     const std::string key = kv.first.as<std::string>();
     const ParamSpec* s = findParam(key);
     if (!s) throw ConfigError(where(path, kv.first) + ": unknown key '" + key + "' (known: " + knownParams() + ")");
+    if (key == "method") {
+      VoMethod m;
+      if (!kv.second.IsScalar() || !parseMethod(kv.second.Scalar(), &m))
+        throw ConfigError(where(path, kv.second) + ": method: expected paper or keyframe");
+      p.method = static_cast<int>(m);
+      continue;
+    }
     const double v = asNumber(path, key, kv.second);
     if (!(v >= s->lo && v <= s->hi)) {
       std::ostringstream os;
@@ -97,14 +104,16 @@ VoParams loadParamsFile(const std::string& path, const VoParams& base) {
 }
 
 VoParams resolveParams(const std::string& s, const VoParams& base) {
-  if (s == "manual" || s == "op1" || s == "op2") {
+  if (isNamedParams(s)) {
+    // A named set fixes its method and that method's tuned values; the rest stays the base's.
     VoParams named = namedParams(s);
     VoParams p = base;
-    for (const auto& n : thetaNames()) setParam(p, *findParam(n), getParam(named, *findParam(n)));
+    p.method = named.method;
+    for (const auto& n : tunableNames(named.vo_method())) setParam(p, *findParam(n), getParam(named, *findParam(n)));
     return p;
   }
   if (!std::filesystem::exists(s))
-    throw ConfigError("parameters '" + s + "': expected manual, op1, op2 or an existing YAML file");
+    throw ConfigError("parameters '" + s + "': expected keyframe, manual, op1, op2 or an existing YAML file");
   return loadParamsFile(s, base);
 }
 
@@ -138,7 +147,7 @@ RunConfig loadRunConfig(const std::string& path) {
     } else if (key == "params") {
       if (v.IsScalar()) {
         std::string s = v.as<std::string>();
-        if (s != "manual" && s != "op1" && s != "op2" && std::filesystem::path(s).is_relative()) s = (dir / s).string();
+        if (!isNamedParams(s) && std::filesystem::path(s).is_relative()) s = (dir / s).string();
         try {
           rc.params = resolveParams(s, rc.params);
         } catch (const ConfigError& e) {

@@ -66,6 +66,8 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
   FrameFeatures out;
   out.seq = f.seq;
   out.utime = f.utime;
+  out.depth_utime = f.depth_utime;
+  out.depth = f.depth;
   out.tau_a = p.tau_a;
 
   auto t0 = Clock::now();
@@ -138,6 +140,8 @@ FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
   FrameFeatures out;
   out.seq = all.seq;
   out.utime = all.utime;
+  out.depth_utime = all.depth_utime;
+  out.depth = all.depth;
   out.tau_a = tau_a;
   const float tau = static_cast<float>(tau_a);
   for (float r : all.detected_response)

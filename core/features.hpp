@@ -20,6 +20,8 @@ namespace rgbdvo {
 struct FrameFeatures {
   uint64_t seq = 0;
   int64_t utime = 0;
+  int64_t depth_utime = 0;                 ///< Frame::depth_utime (0 = same as utime)
+  cv::Mat depth;                           ///< the frame's depth image (shared, not copied), for depth re-lookup
   double tau_a = 0;                        ///< threshold these keypoints passed
   std::vector<cv::KeyPoint> keypoints;     ///< with valid depth, in detection order
   cv::Mat descriptors;                     ///< CV_8UC1, one 61-byte AKAZE row per keypoint

@@ -10,6 +10,9 @@ namespace rgbdvo {
 struct Frame {
   uint64_t seq = 0;   ///< index in the stream, 0-based, consecutive as delivered by the source
   int64_t utime = 0;  ///< capture time, microseconds (TUM: seconds * 1e6 of the rgb stamp)
+  /// Capture time of the depth image, microseconds; 0 = the same as utime. Sensors that do not
+  /// synchronise the two streams (Kinect v1, TUM fr1: up to +-20 ms) differ.
+  int64_t depth_utime = 0;
   cv::Mat rgb;        ///< CV_8UC3, BGR order (OpenCV's), registered to depth
   cv::Mat depth;      ///< CV_16UC1 raw depth, CameraIntrinsics::depth_scale units per metre, 0 = none
   std::string source_name;  ///< where it came from (file name, device), for messages only

@@ -1,6 +1,7 @@
 #include "core/odometry.hpp"
 
 #include "core/kabsch.hpp"
+#include "core/robust_motion.hpp"
 
 #include <chrono>
 #include <stdexcept>
@@ -44,11 +45,21 @@ void Odometry::setParams(const VoParams& p) {
   ++params_version_;
 }
 
+const FrameFeatures* Odometry::reference() const {
+  if (params_.vo_method() == VoMethod::kKeyframe) return kf_ ? &kf_->f : nullptr;
+  return ref_ ? &*ref_ : nullptr;
+}
+
 void Odometry::reset() {
   ref_.reset();
   T_world_ref_.setIdentity();
   T_world_last_.setIdentity();
   failed_streak_ = 0;
+  kf_.reset();
+  prev_.reset();
+  velocity_.setIdentity();
+  velocity_dt_us_ = 0;
+  last_utime_ = 0;
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -61,8 +72,9 @@ FrameResult Odometry::process(const Frame& f) {
     r.status = VoStatus::kBadFrame;
     r.reason = e;
     last_detection_.reset();
-    r.T_world_cur = T_world_ref_;
-    T_world_last_ = T_world_ref_;
+    // The paper's method holds the reference's pose; the keyframe method holds the last pose.
+    if (params_.vo_method() == VoMethod::kPaper) T_world_last_ = T_world_ref_;
+    r.T_world_cur = T_world_last_;
     r.times.total = msSince(t0);
     return r;
   }
@@ -87,7 +99,7 @@ FrameResult Odometry::processFeatures(FrameFeatures cur) {
   r.params_version = params_version_;
   r.times.detect = cur.detect_ms;
   r.times.depth = cur.depth_ms;
-  r = track(std::move(cur), r);
+  r = params_.vo_method() == VoMethod::kPaper ? track(std::move(cur), r) : trackKeyframe(std::move(cur), r);
   T_world_last_ = r.T_world_cur;
   r.times.total = r.times.detect + r.times.depth + msSince(t0);
   return r;
@@ -183,6 +195,253 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
   T_world_ref_ = r.T_world_cur;
   ref_ = std::move(cur);
   r.is_keyframe = true;
+  failed_streak_ = 0;
+  return r;
+}
+
+// ------------------------------------------------------------------------------ keyframe method
+
+std::vector<Eigen::Matrix3d> Odometry::covariances(const FrameFeatures& f) const {
+  std::vector<Eigen::Matrix3d> cov(f.points.size());
+  const double focal = 0.5 * (cam_.fx + cam_.fy);
+  for (size_t i = 0; i < cov.size(); ++i) {
+    // Localisation error grows with the keypoint's scale; AKAZE's finest keypoints have size ~4.8 px.
+    const double scale = std::max(1.0, static_cast<double>(f.keypoints[i].size) / 4.8);
+    cov[i] = pointCovariance(f.points[i], params_.pixel_noise_px * std::sqrt(scale), focal, params_.depth_noise_k);
+  }
+  return cov;
+}
+
+void Odometry::syncDepth(FrameFeatures& f) const {
+  const double readout_us = params_.rolling_shutter_ms * 1e3;
+  const bool offset = params_.depth_sync && f.depth_utime != 0 && f.depth_utime != f.utime;
+  if ((!offset && readout_us <= 0) || velocity_dt_us_ <= 0) return;
+  // velocity_ maps a frame's points into the frame before it, so scaleMotion(velocity_, s) maps
+  // coordinates of the camera s frame intervals later into the earlier camera's.
+  const double dt = static_cast<double>(velocity_dt_us_);
+  const double depth_lag = offset ? static_cast<double>(f.utime - f.depth_utime) : 0.0;
+  if (!(std::abs(depth_lag) <= 2.0 * dt)) return;  // beyond two intervals: not a stream offset
+  const bool have_depth = offset && !f.depth.empty() && f.depth.type() == CV_16UC1;
+  const double inv_scale = 1.0 / cam_.depth_scale;
+  const double rows = std::max(1, cam_.height);
+  for (size_t i = 0; i < f.points.size(); ++i) {
+    Eigen::Vector3d& p = f.points[i];
+    if (p.z() <= 0.05) continue;
+    // A rolling shutter exposes row v at utime + readout (v / rows - 1/2).
+    const double row_lag = readout_us * (f.keypoints[i].pt.y / rows - 0.5);
+    Eigen::Vector3d p_row = p;
+    if (offset) {
+      // Where the keypoint's surface was when the depth image was taken: the colour pixel moved by
+      // the camera's motion over the offset (a shift; lens distortion barely changes it).
+      const Eigen::Isometry3d T_depth_row = scaleMotion(velocity_, (depth_lag + row_lag) / dt);
+      const Eigen::Vector3d q = T_depth_row * p;
+      if (q.z() <= 0.05) continue;
+      Eigen::Vector3d q_meas = q;
+      if (have_depth) {
+        const Eigen::Vector2d shift = cam_.project(q) - cam_.project(p);
+        const int u = cvRound(f.keypoints[i].pt.x + shift.x()), v = cvRound(f.keypoints[i].pt.y + shift.y());
+        if (u >= 0 && v >= 0 && u < f.depth.cols && v < f.depth.rows) {
+          const uint16_t d = f.depth.at<uint16_t>(v, u);
+          const double z = d * inv_scale;
+          // A missing or distant reading (another surface) keeps the transported point.
+          if (d != 0 && std::abs(z - q.z()) <= params_.max_depth_step_m) q_meas = q * (z / q.z());
+        }
+      }
+      p_row = T_depth_row.inverse() * q_meas;
+    }
+    p = readout_us > 0 ? Eigen::Vector3d(scaleMotion(velocity_, row_lag / dt) * p_row) : p_row;
+  }
+}
+
+Odometry::Estimate Odometry::estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
+                                      const Eigen::Isometry3d* prior, std::mt19937_64& rng) const {
+  const VoParams& p = params_;
+  Estimate e;
+  auto t = Clock::now();
+  const std::vector<Match> matches = matcher_ ? matcher_(ref.f, cur, p.max_hamming) : crossCheckMatch(ref.f, cur, p.max_hamming);
+  e.match_ms = msSince(t);
+  e.matched = static_cast<int>(matches.size());
+  if (e.matched < p.min_inliers) {
+    e.status = VoStatus::kInsufficientMatches;
+    e.why = std::to_string(e.matched) + " matches with keyframe " + std::to_string(ref.f.seq) + ", need " + std::to_string(p.min_inliers);
+    return e;
+  }
+  // src: current-frame points, dst: reference points, so the fit is T_ref_cur.
+  const size_t n = matches.size();
+  std::vector<Eigen::Vector3d> src(n), dst(n);
+  std::vector<Eigen::Matrix3d> cs(n), cd(n);
+  std::vector<double> var(n);
+  for (size_t k = 0; k < n; ++k) {
+    src[k] = cur.points[matches[k].cur];
+    dst[k] = ref.f.points[matches[k].prev];
+    cs[k] = cov_cur[matches[k].cur];
+    cd[k] = ref.cov[matches[k].prev];
+    var[k] = cs[k].trace() + cd[k].trace();
+  }
+  t = Clock::now();
+  MsacOptions mo;
+  mo.threshold_sigma = p.msac_threshold;
+  mo.max_iterations = p.msac_iterations;
+  const MsacResult m = msacKabsch(src, dst, var, mo, rng, prior);
+  e.msac_ms = msSince(t);
+  e.msac_inliers = static_cast<int>(m.inliers.size());
+  if (!m.ok || e.msac_inliers < p.min_inliers) {
+    e.status = VoStatus::kRansacFailed;
+    e.why = "MSAC: " + std::to_string(e.msac_inliers) + " inliers of " + std::to_string(n) + " matches with keyframe " +
+            std::to_string(ref.f.seq) + ", need " + std::to_string(p.min_inliers);
+    return e;
+  }
+  t = Clock::now();
+  RefineOptions ro;
+  ro.iterations = p.refine_iterations;
+  ro.gate_sigma = p.refine_gate;
+  ro.min_pairs = p.min_inliers;
+  const RefineResult rr = refineMahalanobis(src, dst, cs, cd, m.inliers, m.T, ro);
+  e.refine_ms = msSince(t);
+  e.T_ref_cur = rr.T;
+  e.inliers = static_cast<int>(rr.inliers.size());
+  e.residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+  e.pairs.reserve(rr.inliers.size());
+  for (int k : rr.inliers) e.pairs.emplace_back(matches[k].prev, matches[k].cur);
+  e.ok = true;
+  return e;
+}
+
+void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
+                           Estimate* e) const {
+  const size_t n = e->pairs.size();
+  std::vector<Eigen::Vector3d> src(n), dst(n);
+  std::vector<Eigen::Matrix3d> cs(n), cd(n);
+  std::vector<int> idx(n);
+  for (size_t k = 0; k < n; ++k) {
+    src[k] = cur.points[e->pairs[k].second];
+    dst[k] = ref.f.points[e->pairs[k].first];
+    cs[k] = cov_cur[e->pairs[k].second];
+    cd[k] = ref.cov[e->pairs[k].first];
+    idx[k] = static_cast<int>(k);
+  }
+  RefineOptions ro;
+  ro.iterations = std::max(2, params_.refine_iterations / 2);
+  ro.gate_sigma = params_.refine_gate;
+  ro.min_pairs = params_.min_inliers;
+  const RefineResult rr = refineMahalanobis(src, dst, cs, cd, idx, e->T_ref_cur, ro);
+  if (static_cast<int>(rr.inliers.size()) < params_.min_inliers) return;
+  e->T_ref_cur = rr.T;
+  e->residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+}
+
+FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
+  const VoParams& p = params_;
+  r.n_detected = cur.n_detected;
+  r.n_with_depth = cur.size();
+
+  // Constant-velocity prediction of this frame's pose from the last pose.
+  const bool have_velocity = p.motion_prior && velocity_dt_us_ > 0 && last_utime_ > 0;
+  Eigen::Isometry3d T_world_pred = T_world_last_;
+  if (have_velocity) {
+    double s = static_cast<double>(cur.utime - last_utime_) / static_cast<double>(velocity_dt_us_);
+    if (!(s > 0)) s = 1.0;  // timestamps not increasing: assume one frame interval
+    T_world_pred = T_world_last_ * scaleMotion(velocity_, std::min(s, 4.0));
+  }
+  last_utime_ = cur.utime;
+
+  if (!kf_) {
+    r.T_world_cur = T_world_ref_;  // the initial pose
+    if (cur.size() < p.min_inliers) {
+      r.status = VoStatus::kInsufficientFeatures;
+      r.reason = std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers) + " for a keyframe";
+      return r;
+    }
+    r.status = VoStatus::kFirstFrame;
+    r.ref_seq = cur.seq;
+    r.is_keyframe = true;
+    Reference k{std::move(cur), T_world_ref_, {}};
+    k.cov = covariances(k.f);
+    prev_ = k;
+    kf_ = std::move(k);
+    return r;
+  }
+  r.ref_seq = kf_->f.seq;
+
+  const std::vector<Eigen::Vector3d> raw_points = cur.points;
+  if (have_velocity) syncDepth(cur);
+  std::vector<Eigen::Matrix3d> cov_cur = covariances(cur);
+  auto fail = [&](VoStatus s, std::string why) {
+    r.status = s;
+    r.reason = std::move(why);
+    // The pose is carried by the motion prior (held without one); the keyframe is kept, unless
+    // failures keep coming: then this frame becomes the keyframe at the carried pose.
+    r.T_world_cur = T_world_pred;
+    r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
+    if (++failed_streak_ > p.max_failed_streak && cur.size() >= p.min_inliers) {
+      Reference k{std::move(cur), T_world_pred, cov_cur};
+      prev_ = k;
+      kf_ = std::move(k);
+      failed_streak_ = 0;
+      velocity_dt_us_ = 0;
+      r.reference_reset = true;
+      r.is_keyframe = true;
+    }
+    return r;
+  };
+  if (cur.size() < p.min_inliers)
+    return fail(VoStatus::kInsufficientFeatures, std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers));
+
+  std::mt19937_64 rng(frameSeed(p.seed, cur.seq));
+  auto priorFrom = [&](const Reference& ref) { return Eigen::Isometry3d(ref.T_world.inverse() * T_world_pred); };
+  Eigen::Isometry3d prior = priorFrom(*kf_);
+  Estimate e = estimate(*kf_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
+  const Reference* used = &*kf_;
+  if (!e.ok && prev_ && prev_->f.seq != kf_->f.seq) {
+    // The keyframe is out of reach: try the last tracked frame.
+    prior = priorFrom(*prev_);
+    Estimate e2 = estimate(*prev_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
+    if (e2.ok) {
+      e2.match_ms += e.match_ms;
+      e2.msac_ms += e.msac_ms;
+      e = std::move(e2);
+      used = &*prev_;
+    }
+  }
+  r.times.match = e.match_ms;
+  r.times.ransac1 = e.msac_ms;
+  r.times.refine = e.refine_ms;
+  r.n_matched = e.matched;
+  r.n_loop1 = e.msac_inliers;
+  r.n_loop2 = e.inliers;
+  if (!e.ok) return fail(e.status, e.why);
+
+  // The points were synchronised with the predicted velocity; with the estimated one they move
+  // a little: synchronise again and refine once more.
+  if (prev_ && cur.utime > prev_->f.utime && (p.rolling_shutter_ms > 0 || (p.depth_sync && cur.depth_utime != 0))) {
+    const Eigen::Isometry3d v_saved = velocity_;
+    const int64_t dt_saved = velocity_dt_us_;
+    velocity_ = prev_->T_world.inverse() * (used->T_world * e.T_ref_cur);
+    velocity_dt_us_ = cur.utime - prev_->f.utime;
+    cur.points = raw_points;
+    syncDepth(cur);
+    cov_cur = covariances(cur);
+    refineAgain(*used, cur, cov_cur, &e);
+    velocity_ = v_saved;
+    velocity_dt_us_ = dt_saved;
+  }
+
+  r.status = VoStatus::kSuccess;
+  r.ref_seq = used->f.seq;
+  r.T_ref_cur = e.T_ref_cur;
+  r.T_world_cur = used->T_world * e.T_ref_cur;
+  r.residual_rms_m = e.residual_rms_m;
+  if (prev_ && cur.utime > prev_->f.utime) {
+    velocity_ = prev_->T_world.inverse() * r.T_world_cur;
+    velocity_dt_us_ = cur.utime - prev_->f.utime;
+  }
+  const bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers;
+  Reference c{std::move(cur), r.T_world_cur, cov_cur};
+  if (new_kf) {
+    kf_ = c;
+    r.is_keyframe = true;
+  }
+  prev_ = std::move(c);
   failed_streak_ = 0;
   return r;
 }

@@ -1,4 +1,16 @@
-/// Frame-to-frame RGB-D visual odometry after Kostusiak & Skrzypczynski (JAMRIS 2019), sec. 2.
+/// RGB-D visual odometry, two methods on the same AKAZE features with depth (VoParams::method).
+///
+/// **keyframe** (the default): each frame is matched (cross-checked Hamming) against the current
+/// keyframe, not the previous frame, so drift accumulates per keyframe. A constant-velocity
+/// prediction of T_kf_cur competes as a hypothesis in MSAC (3-pair Kabsch hypotheses scored by
+/// the truncated error normalised by each pair's depth-noise variance, the best one kept and
+/// refitted on its inliers), then a Gauss-Newton refinement minimises the Mahalanobis error under
+/// the RGB-D noise model (core/robust_motion.hpp), drops pairs above refine_gate and refines again.
+/// A frame whose refined inliers fall below kf_min_inliers becomes the new keyframe. When the
+/// keyframe gives no motion, the previous frame is tried (and the frame becomes the keyframe);
+/// when that fails too, the pose is carried by the motion prior (status says the frame failed).
+///
+/// **paper**: frame-to-frame after Kostusiak & Skrzypczynski (JAMRIS 2019), sec. 2.
 ///
 /// Per frame: AKAZE keypoints with valid depth -> cross-checked matching against the reference
 /// (previous good) frame -> RANSAC loop 1 (d_E1, Gamma_o1) on all matches -> RANSAC loop 2
@@ -23,6 +35,7 @@
 
 #include <Eigen/Geometry>
 #include <functional>
+#include <random>
 #include <memory>
 #include <optional>
 #include <string>
@@ -99,8 +112,9 @@ class Odometry {
   void setMatcher(Matcher m) { matcher_ = std::move(m); }
   void setInitialPose(const Eigen::Isometry3d& T_world_cam) { T_world_ref_ = T_world_cam; }
 
-  /// Features of the frame the next frame is matched against (nullptr before the first).
-  const FrameFeatures* reference() const { return ref_ ? &*ref_ : nullptr; }
+  /// Features of the frame the next frame is matched against: the last good frame (paper) or
+  /// the keyframe (keyframe method); nullptr before the first.
+  const FrameFeatures* reference() const;
   const Eigen::Isometry3d& pose() const { return T_world_last_; }
   /// Everything the last process() detected: at detect_floor_tau when that is set, else at
   /// tau_a (nullptr before the first frame or after a bad frame). Shared, immutable.
@@ -109,6 +123,30 @@ class Odometry {
 
  private:
   FrameResult track(FrameFeatures cur, FrameResult r);
+  FrameResult trackKeyframe(FrameFeatures cur, FrameResult r);
+
+  /// Keyframe method: a reference's features with its pose and per-point covariances.
+  struct Reference {
+    FrameFeatures f;
+    Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
+    std::vector<Eigen::Matrix3d> cov;
+  };
+  struct Estimate {
+    bool ok = false;
+    std::string why;
+    VoStatus status = VoStatus::kRansacFailed;
+    Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();
+    int matched = 0, msac_inliers = 0, inliers = 0;
+    double residual_rms_m = 0;
+    double match_ms = 0, msac_ms = 0, refine_ms = 0;
+    std::vector<std::pair<int, int>> pairs;  ///< (reference, current) keypoint indices of the refined inliers
+  };
+  Estimate estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
+                    const Eigen::Isometry3d* prior, std::mt19937_64& rng) const;
+  std::vector<Eigen::Matrix3d> covariances(const FrameFeatures& f) const;
+  void syncDepth(FrameFeatures& f) const;
+  /// Refines `e` again on its inlier pairs with the current frame's points re-synchronised.
+  void refineAgain(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur, Estimate* e) const;
 
   CameraIntrinsics cam_;
   VoParams params_;
@@ -119,6 +157,13 @@ class Odometry {
   Eigen::Isometry3d T_world_ref_ = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_world_last_ = Eigen::Isometry3d::Identity();
   int failed_streak_ = 0;
+
+  // Keyframe method state.
+  std::optional<Reference> kf_;    ///< the keyframe
+  std::optional<Reference> prev_;  ///< the last frame with a motion estimate (fallback reference)
+  Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev_cur of the last tracked step
+  int64_t velocity_dt_us_ = 0;     ///< its time span (0: no velocity yet)
+  int64_t last_utime_ = 0;
 };
 
 /// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).

@@ -28,8 +28,39 @@ const std::vector<ParamSpec>& paramTable() {
       {"min_inliers", "", 3, 10000, &VoParams::min_inliers, "pairs needed after each loop", false},
       {"max_failed_streak", "", 0, 1000, &VoParams::max_failed_streak, "failed frames in a row before the reference resets", false},
       {"seed", "", 0, 1.8e19, &VoParams::seed, "RNG seed", false},
+      {"method", "", 0, 1, &VoParams::method, "odometry: paper (0, the paper's frame-to-frame two-loop RANSAC) or keyframe (1)", false},
+      {"kf_min_inliers", "", 6, 5000, &VoParams::kf_min_inliers, "keyframe method: fewer refined inliers make the frame the new keyframe", false},
+      {"msac_iterations", "", 1, 100000, &VoParams::msac_iterations, "keyframe method: most MSAC hypotheses per frame", false},
+      {"msac_threshold", "sigma", 0.5, 20.0, &VoParams::msac_threshold, "keyframe method: MSAC inlier bound on the noise-normalised error", false},
+      {"refine_iterations", "", 0, 100, &VoParams::refine_iterations, "keyframe method: Gauss-Newton iterations of the refinement (0 = Kabsch)", false},
+      {"refine_gate", "sigma", 0.5, 20.0, &VoParams::refine_gate, "keyframe method: Mahalanobis gate after the first refinement", false},
+      {"depth_noise_k", "1/m", 0.0, 0.1, &VoParams::depth_noise_k, "keyframe method: axial depth noise sigma_z = k z^2", false},
+      {"pixel_noise_px", "px", 0.05, 20.0, &VoParams::pixel_noise_px, "keyframe method: keypoint localisation noise at the finest scale", false},
+      {"motion_prior", "", 0, 1, &VoParams::motion_prior, "keyframe method: 1 = constant-velocity prior (hypothesis + bridge over failed frames)", false},
+      {"depth_sync", "", 0, 1, &VoParams::depth_sync, "keyframe method: 1 = move keypoint depth to the colour image's capture time (unsynchronised streams)", false},
+      {"rolling_shutter_ms", "ms", 0.0, 100.0, &VoParams::rolling_shutter_ms, "keyframe method: colour rolling-shutter readout time (0 = global shutter)", false},
   };
   return k;
+}
+
+const char* toString(VoMethod m) {
+  switch (m) {
+    case VoMethod::kPaper: return "paper";
+    case VoMethod::kKeyframe: return "keyframe";
+  }
+  return "unknown";
+}
+
+bool parseMethod(const std::string& name, VoMethod* out) {
+  if (name == "paper" || name == "0") *out = VoMethod::kPaper;
+  else if (name == "keyframe" || name == "1") *out = VoMethod::kKeyframe;
+  else return false;
+  return true;
+}
+
+const std::vector<std::string>& tunableNames(VoMethod m) {
+  static const std::vector<std::string> kf{"tau_a", "msac_threshold", "refine_gate", "kf_min_inliers", "pixel_noise_px"};
+  return m == VoMethod::kKeyframe ? kf : thetaNames();
 }
 
 const ParamSpec* findParam(const std::string& name) {
@@ -69,7 +100,9 @@ std::string validate(const VoParams& p) {
 }
 
 VoParams namedParams(const std::string& name) {
-  VoParams p;  // defaults are the paper's manual set
+  VoParams p;  // defaults: the keyframe method, with the paper's manual values in its RANSAC fields
+  if (name == "keyframe" || name == "default") return p;
+  p.method = static_cast<int>(VoMethod::kPaper);
   if (name == "manual") return p;
   if (name == "op1") {
     p.d_e1_m = 0.059; p.gamma_o1 = 0.812; p.d_e2_m = 0.042; p.gamma_o2 = 0.836; p.tau_a = 0.0021;
@@ -79,14 +112,19 @@ VoParams namedParams(const std::string& name) {
     p.d_e1_m = 0.042; p.gamma_o1 = 0.916; p.d_e2_m = 0.012; p.gamma_o2 = 0.855; p.tau_a = 0.0013;
     return p;
   }
-  throw std::invalid_argument("parameter set '" + name + "': unknown, expected manual, op1, op2 or a YAML file");
+  throw std::invalid_argument("parameter set '" + name + "': unknown, expected keyframe (default), manual, op1, op2 or a YAML file");
+}
+
+bool isNamedParams(const std::string& name) {
+  return name == "keyframe" || name == "default" || name == "manual" || name == "op1" || name == "op2";
 }
 
 std::string toYaml(const VoParams& p) {
   std::ostringstream os;
   os << std::setprecision(10);
   for (const auto& s : paramTable()) {
-    os << s.name << ": " << getParam(p, s) << "  # ";
+    if (std::string(s.name) == "method") os << s.name << ": " << toString(p.vo_method()) << "  # ";
+    else os << s.name << ": " << getParam(p, s) << "  # ";
     if (*s.unit) os << "[" << s.unit << "] ";
     os << s.doc << "\n";
   }

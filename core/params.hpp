@@ -12,7 +12,17 @@
 
 namespace rgbdvo {
 
+/// Which odometry runs. kPaper is the paper's frame-to-frame two-loop RANSAC, unchanged;
+/// kKeyframe tracks against a keyframe with MSAC, a constant-velocity prior and a
+/// noise-weighted refinement (core/odometry.hpp says how).
+enum class VoMethod : int { kPaper = 0, kKeyframe = 1 };
+const char* toString(VoMethod m);
+/// "paper" or "keyframe" (also "0" / "1"); false when the name is unknown.
+bool parseMethod(const std::string& name, VoMethod* out);
+
 struct VoParams {
+  /// The method; stored as an int so the parameter table can hold it (0 paper, 1 keyframe).
+  int method = static_cast<int>(VoMethod::kKeyframe);
   // --- theta: the paper's five (Kostusiak & Skrzypczynski 2019, Table 2, "manual" defaults) ---
   double d_e1_m = 0.03;     ///< RANSAC loop 1 initial inlier distance, metres
   double gamma_o1 = 0.80;   ///< RANSAC loop 1 required inlier ratio (inliers / all pairs), 0..1
@@ -44,7 +54,28 @@ struct VoParams {
   int min_inliers = 6;            ///< fewer pairs after either loop fails the frame
   int max_failed_streak = 3;      ///< after this many failed frames in a row the reference is reset
 
+  // --- keyframe method (method: keyframe) ---
+  int kf_min_inliers = 100;       ///< a frame whose refined inliers fall below this becomes the new keyframe
+  int msac_iterations = 300;      ///< at most this many 3-pair hypotheses (fewer when the adaptive bound is met)
+  double msac_threshold = 5.0;    ///< MSAC inlier bound on the noise-normalised 3-D error, sigmas
+  int refine_iterations = 10;     ///< Gauss-Newton iterations of the noise-weighted refinement (0 = Kabsch only)
+  double refine_gate = 3.0;       ///< drop pairs whose Mahalanobis error exceeds this after a first refinement, sigmas
+  double depth_noise_k = 0.004;   ///< axial depth noise sigma_z = k z^2, 1/m (Kinect's own is ~1.4e-3; larger absorbs registration error)
+  double pixel_noise_px = 0.5;    ///< keypoint localisation noise at the finest scale, pixels
+  int motion_prior = 1;           ///< 1: constant-velocity prediction scored as a hypothesis and carried through failed frames
+  /// 1: move each keypoint's depth from the depth image's capture time to the colour image's
+  /// (the keypoint's pixel is the colour image's) with the constant-velocity motion; matters
+  /// where the streams are not synchronised (Kinect v1 / TUM fr1: offsets of +-15 ms).
+  int depth_sync = 1;
+  /// Colour camera rolling-shutter readout time, ms (0 = global shutter): each keypoint is moved
+  /// from its row's exposure time to the frame's with the constant-velocity motion. The default
+  /// fits the Kinect v1 / Xtion colour cameras (TUM fr1: best ATE at 15-25 ms); the synthetic
+  /// bench renders a global shutter (0 is its exact value).
+  double rolling_shutter_ms = 15.0;
+
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
+
+  VoMethod vo_method() const { return static_cast<VoMethod>(method); }
 };
 
 /// The five parameters the paper optimises, in its order (d_E1, Gamma_o1, d_E2, Gamma_o2, tau_A).
@@ -52,6 +83,11 @@ inline const std::vector<std::string>& thetaNames() {
   static const std::vector<std::string> k{"d_e1_m", "gamma_o1", "d_e2_m", "gamma_o2", "tau_a"};
   return k;
 }
+
+/// The parameters a tuner searches for a method ("all" in `rgbdvo tune --params`): the paper's
+/// theta for kPaper; for kKeyframe the five that matter to it (the paper's RANSAC four are unused
+/// there): tau_a, msac_threshold, refine_gate, kf_min_inliers, pixel_noise_px.
+const std::vector<std::string>& tunableNames(VoMethod m);
 
 /// One row of the parameter table.
 struct ParamSpec {
@@ -76,9 +112,12 @@ void setParam(VoParams& p, const ParamSpec& s, double v);
 /// message naming the field, its value and the rule ("gamma_o1 = 1.3: must be in [0, 1]").
 std::string validate(const VoParams& p);
 
-/// The paper's Table 2 sets: "manual", "op1" (tuned on fr1_desk), "op2" (tuned on fr1_room).
+/// The paper's Table 2 sets: "manual", "op1" (tuned on fr1_desk), "op2" (tuned on fr1_room),
+/// all with method paper; "keyframe" (also "default"): the keyframe method's defaults.
 /// Throws std::invalid_argument for any other name.
 VoParams namedParams(const std::string& name);
+/// True for the names namedParams knows.
+bool isNamedParams(const std::string& name);
 
 /// Multi-line "name: value  # unit, doc" listing, valid YAML.
 std::string toYaml(const VoParams& p);

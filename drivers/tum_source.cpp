@@ -38,6 +38,7 @@ struct FramePair {
   double t_rgb_s = 0;
   std::string rgb, depth;
   std::string where;  ///< "associations.txt:5" or "rgb.txt:5 / depth.txt:7"
+  double t_depth_s = 0;
 };
 
 std::vector<std::string> splitFields(const std::string& line) {
@@ -130,10 +131,10 @@ std::vector<FramePair> readAssociations(const fs::path& file) {
     // associate.py writes its first list first; `associate.py depth.txt rgb.txt` gives depth first.
     if (out.empty()) depth_first = firstComponent(f[1]) == "depth" && firstComponent(f[3]) == "rgb";
     const size_t r = depth_first ? 2 : 0, d = depth_first ? 0 : 2;
-    const double t_rgb = depth_first ? t1 : t0;
+    const double t_rgb = depth_first ? t1 : t0, t_depth = depth_first ? t0 : t1;
     checkOrder(file, name, lineno, t_rgb, f[r], stamps.empty() ? nullptr : &stamps.back());
     stamps.push_back({t_rgb, f[r], f[r + 1], lineno});
-    out.push_back({t_rgb, f[r + 1], f[d + 1], name + ":" + std::to_string(lineno)});
+    out.push_back({t_rgb, f[r + 1], f[d + 1], name + ":" + std::to_string(lineno), t_depth});
   });
   if (out.empty())
     throw SourceError(file.string() + ": no entries, expected lines '<t_rgb> <rgb path> <t_depth> <depth path>'");
@@ -164,7 +165,7 @@ std::vector<FramePair> associateLists(const fs::path& dir, std::string& how) {
   out.reserve(m.size());
   for (const auto& [i, j] : m)
     out.push_back({rgb[i].t_s, rgb[i].path, depth[j].path,
-                   "rgb.txt:" + std::to_string(rgb[i].line) + " / depth.txt:" + std::to_string(depth[j].line)});
+                   "rgb.txt:" + std::to_string(rgb[i].line) + " / depth.txt:" + std::to_string(depth[j].line), depth[j].t_s});
   how = "associated from rgb.txt (" + std::to_string(rgb.size()) + ") and depth.txt (" + std::to_string(depth.size()) +
         ") within 0.02 s";
   return out;
@@ -214,6 +215,7 @@ class TumSource final : public FrameSource {
     const FramePair& p = pairs_[index_];
     item.frame.seq = index_++;
     item.frame.utime = std::llround(p.t_rgb_s * 1e6);
+    item.frame.depth_utime = std::llround(p.t_depth_s * 1e6);
     item.frame.source_name = p.rgb + " + " + p.depth;
     std::string err;
     try {

@@ -33,7 +33,10 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
 
   --source SPEC        tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
   --config FILE        run configuration (see config/rgbdvo.yaml); options below override it
-  --params P           manual | op1 | op2 | FILE (YAML parameter file)
+  --params P           keyframe | manual | op1 | op2 | FILE (YAML parameter file); the
+                       paper's sets manual/op1/op2 select method paper
+  --method M           keyframe (default: frame-to-keyframe MSAC + motion prior + noise-
+                       weighted refinement) | paper (the paper's frame-to-frame two-loop RANSAC)
   --trajectory OUT     TUM trajectory, written and flushed line by line (required)
   --stats OUT.csv      one row per frame: every result field, stage times, counters
   --lcm URL            publish rgbdvo.pose_t / odometry_t / tuning_event_t: memq://,
@@ -67,7 +70,7 @@ static int runCommand(const std::vector<std::string>& argv) {
     return 0;
   }
   cli::Args a(argv, {"realtime", "quiet", "online"},
-              {"source", "config", "params", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue",
+              {"source", "config", "params", "method", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue",
                "online-fitness"});
   if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
 
@@ -79,6 +82,11 @@ static int runCommand(const std::vector<std::string>& argv) {
 
   VoParams params = cfg.params;
   if (a.has("params")) params = resolveParams(a.get("params"), params);
+  if (a.has("method")) {
+    VoMethod m;
+    if (!parseMethod(a.get("method"), &m)) throw cli::UsageError("--method = '" + a.get("method") + "': expected keyframe or paper");
+    params.method = static_cast<int>(m);
+  }
   SourceOptions so;
   if (a.has("seed")) {
     const long long seed = a.getInt("seed", 0);

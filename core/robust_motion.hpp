@@ -1,0 +1,71 @@
+/// Motion estimation for the keyframe method: RGB-D point noise, MSAC over 3-pair Kabsch
+/// hypotheses, and a noise-weighted (Mahalanobis) Gauss-Newton refinement.
+///
+/// Noise model of a back-projected keypoint p (camera frame, z forward): lateral error from
+/// the keypoint's localisation in the image, sigma_l = z * sigma_px / f, and axial error from
+/// the depth sensor, sigma_a = k z^2 (Kinect: k ~ 1.4e-3 / m). Its covariance is
+/// C = sigma_l^2 (I - d d^T) + sigma_a^2 d d^T with d = p / |p| the viewing ray: a needle along
+/// the ray that grows with z^2. A 3-D error weighted by the inverse of R C_cur R^T + C_ref is
+/// what a reprojection error in pixels measures laterally, with the depth error kept but
+/// down-weighted as the sensor's noise says.
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <random>
+#include <vector>
+
+namespace rgbdvo {
+
+/// Covariance of a back-projected point (see the header comment), metres^2.
+Eigen::Matrix3d pointCovariance(const Eigen::Vector3d& p, double sigma_px, double focal_px, double depth_k);
+
+struct MsacOptions {
+  double threshold_sigma = 3.0;  ///< inlier bound on |T src - dst| / sigma_pair
+  int max_iterations = 300;      ///< hypotheses at most
+  double confidence = 0.999;     ///< adaptive stop: enough draws for this chance of one all-inlier sample
+  int local_iterations = 3;      ///< Kabsch refits on the best hypothesis' inliers (LO step)
+};
+
+struct MsacResult {
+  bool ok = false;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();  ///< maps src into dst
+  std::vector<int> inliers;  ///< indices into src/dst
+  double cost = 0;           ///< MSAC cost: sum of min(e^2 / s^2, c^2)
+  int iterations = 0;        ///< hypotheses drawn
+  bool prior_best = false;   ///< the caller's prior scored best before the LO step
+};
+
+/// MSAC: draws 3 pairs, fits Kabsch, scores every pair by its truncated squared error
+/// normalised by `var_pair[i]` (the pair's variance, m^2), keeps the best hypothesis (lowest
+/// cost), optionally competing with `prior`, then refits it on its inliers. Deterministic for a
+/// given rng state. ok = false with fewer than 3 pairs or no non-degenerate hypothesis.
+MsacResult msacKabsch(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                      const std::vector<double>& var_pair, const MsacOptions& opt, std::mt19937_64& rng,
+                      const Eigen::Isometry3d* prior = nullptr);
+
+struct RefineOptions {
+  int iterations = 10;     ///< Gauss-Newton iterations in all (half before the gate, half after)
+  double gate_sigma = 3.0; ///< pairs with a Mahalanobis error above this are dropped after the first half
+  double huber_sigma = 2.0;///< Huber weight bound on the Mahalanobis error
+  int min_pairs = 6;       ///< fewer survivors of the gate: keep the pre-gate estimate
+};
+
+struct RefineResult {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  std::vector<int> inliers;     ///< the pairs of the last iterations
+  double mahalanobis_rms = 0;   ///< RMS Mahalanobis error over `inliers` (about sqrt(3) for a perfect noise model)
+  int iterations = 0;
+};
+
+/// Minimises sum_i huber(r_i^T (R C_src,i R^T + C_dst,i)^-1 r_i), r_i = R src_i + t - dst_i,
+/// over the pairs `idx`, from T0, by Gauss-Newton on SE(3) (left perturbation).
+RefineResult refineMahalanobis(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                               const std::vector<Eigen::Matrix3d>& cov_src, const std::vector<Eigen::Matrix3d>& cov_dst,
+                               const std::vector<int>& idx, const Eigen::Isometry3d& T0, const RefineOptions& opt);
+
+/// T^s for a relative motion T (rotation angle and translation scaled by s): the constant-velocity
+/// extrapolation over s frame intervals.
+Eigen::Isometry3d scaleMotion(const Eigen::Isometry3d& T, double s);
+
+}  // namespace rgbdvo

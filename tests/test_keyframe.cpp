@@ -1,0 +1,229 @@
+// The keyframe method: its robust estimator and refinement on points with known motion and
+// the RGB-D noise model, and the whole method on rendered frames with known trajectories
+// (recovery within the noise, keyframe switching, a failed frame bridged by the motion
+// prior, determinism per seed).
+#include "core/kabsch.hpp"
+#include "core/metrics.hpp"
+#include "core/odometry.hpp"
+#include "core/robust_motion.hpp"
+#include "drivers/synth_source.hpp"
+#include "test_support.hpp"
+
+#include <random>
+
+using namespace rgbdvo;
+
+namespace {
+
+double angleDeg(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  return Eigen::AngleAxisd(A.linear().transpose() * B.linear()).angle() * 180.0 / M_PI;
+}
+double transErr(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) {
+  return (A.translation() - B.translation()).norm();
+}
+
+Eigen::Isometry3d motion(double yaw_deg, double pitch_deg, const Eigen::Vector3d& t) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = (Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()) *
+                Eigen::AngleAxisd(pitch_deg * M_PI / 180, Eigen::Vector3d::UnitX()))
+                   .toRotationMatrix();
+  T.translation() = t;
+  return T;
+}
+
+// Pairs (src = current frame, dst = reference) of a known motion T_ref_cur, each point noisy as
+// the RGB-D model says (1 px lateral, 1.4e-3 z^2 axial), a fraction of them replaced by outliers.
+struct Pairs {
+  std::vector<Eigen::Vector3d> src, dst;
+  std::vector<Eigen::Matrix3d> cs, cd;
+  std::vector<double> var;
+  std::vector<bool> outlier;
+};
+Pairs makePairs(const Eigen::Isometry3d& T_ref_cur, int n, double outlier_fraction, std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> ux(-1.2, 1.2), uz(0.8, 3.5), u01(0, 1);
+  std::normal_distribution<double> g(0, 1);
+  auto noisy = [&](const Eigen::Vector3d& p, const Eigen::Matrix3d& C) {
+    Eigen::LLT<Eigen::Matrix3d> L(C);
+    return Eigen::Vector3d(p + L.matrixL() * Eigen::Vector3d(g(rng), g(rng), g(rng)));
+  };
+  Pairs P;
+  for (int i = 0; i < n; ++i) {
+    const Eigen::Vector3d pc(ux(rng), 0.6 * ux(rng), uz(rng));
+    const Eigen::Vector3d pr = T_ref_cur * pc;
+    const Eigen::Matrix3d Cc = pointCovariance(pc, 1.0, 525.0, 1.4e-3), Cr = pointCovariance(pr, 1.0, 525.0, 1.4e-3);
+    const bool out = u01(rng) < outlier_fraction;
+    P.src.push_back(noisy(pc, Cc));
+    P.dst.push_back(out ? Eigen::Vector3d(ux(rng), ux(rng), uz(rng)) : noisy(pr, Cr));
+    P.cs.push_back(Cc);
+    P.cd.push_back(Cr);
+    P.var.push_back(Cc.trace() + Cr.trace());
+    P.outlier.push_back(out);
+  }
+  return P;
+}
+
+// Rendered frames of a synthetic scenario with their exact poses.
+struct Rendered {
+  std::vector<Frame> frames;
+  Trajectory gt;
+  CameraIntrinsics cam;
+};
+Rendered render(const std::string& scenario, int n) {
+  SourceOptions o;
+  o.frames = n;
+  auto src = makeSynthSource(scenario, o);
+  Rendered r;
+  r.cam = src->camera();
+  for (;;) {
+    SourceItem it = src->next();
+    if (it.kind != SourceItem::Kind::kFrame) break;
+    r.frames.push_back(it.frame);
+  }
+  r.gt = synthGroundTruth(scenario, n, 0);
+  return r;
+}
+const Rendered& textured90() {
+  static const Rendered r = render("textured", 90);
+  return r;
+}
+
+struct Run {
+  Trajectory est;
+  std::vector<FrameResult> res;
+};
+Run runVo(const Rendered& s, const VoParams& p, int corrupt = -1) {
+  Odometry odo(s.cam, p);
+  Run out;
+  for (const Frame& f0 : s.frames) {
+    Frame f = f0;
+    if (static_cast<int>(f.seq) == corrupt) f.rgb = cv::Mat::zeros(f.rgb.size(), f.rgb.type());  // no keypoints
+    out.res.push_back(odo.process(f));
+    out.est.push_back({f.utime * 1e-6, out.res.back().T_world_cur});
+  }
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("msacKabsch keeps the best hypothesis among 40 % outliers") {
+  std::mt19937_64 rng(7);
+  const Eigen::Isometry3d T = motion(4, -2, {0.05, -0.02, 0.08});
+  Pairs P = makePairs(T, 300, 0.4, rng);
+  MsacOptions o;
+  std::mt19937_64 r2(3);
+  const MsacResult m = msacKabsch(P.src, P.dst, P.var, o, r2);
+  REQUIRE(m.ok);
+  CHECK(angleDeg(m.T, T) < 0.2);
+  CHECK(transErr(m.T, T) < 0.005);
+  int wrong = 0;
+  for (int i : m.inliers) wrong += P.outlier[i];
+  CHECK(wrong <= 3);  // an outlier can land inside the bound by chance
+  CHECK(m.inliers.size() > 150);
+  // A perfect prior wins over the draws and is then refitted; a bad one loses.
+  std::mt19937_64 r3(3);
+  const MsacResult withPrior = msacKabsch(P.src, P.dst, P.var, o, r3, &T);
+  CHECK(angleDeg(withPrior.T, T) < 0.2);
+  const Eigen::Isometry3d bad = motion(-10, 5, {0.3, 0.1, -0.2});
+  std::mt19937_64 r4(3);
+  const MsacResult badPrior = msacKabsch(P.src, P.dst, P.var, o, r4, &bad);
+  CHECK_FALSE(badPrior.prior_best);
+  CHECK(angleDeg(badPrior.T, T) < 0.2);
+}
+
+TEST_CASE("refineMahalanobis converges from a perturbed start and beats plain Kabsch under depth noise") {
+  std::mt19937_64 rng(11);
+  double err_refined = 0, err_kabsch = 0;
+  const int trials = 40;
+  for (int k = 0; k < trials; ++k) {
+    const Eigen::Isometry3d T = motion(3, 1.5, {0.04, 0.01, -0.06});
+    Pairs P = makePairs(T, 150, 0.0, rng);
+    std::vector<int> all(P.src.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = static_cast<int>(i);
+    Eigen::Isometry3d K;
+    REQUIRE(kabsch(P.src, P.dst, all, &K));
+    // Start 3 degrees and 5 cm away from the truth.
+    const Eigen::Isometry3d start = motion(3, -1, {0.03, -0.02, 0.02}) * T;
+    RefineOptions o;
+    o.iterations = 10;
+    const RefineResult r = refineMahalanobis(P.src, P.dst, P.cs, P.cd, all, start, o);
+    CHECK(angleDeg(r.T, T) < 0.3);
+    CHECK(transErr(r.T, T) < 0.01);
+    // With a correct noise model the RMS Mahalanobis error is about sqrt(3).
+    CHECK(r.mahalanobis_rms > 1.2);
+    CHECK(r.mahalanobis_rms < 2.2);
+    err_refined += transErr(r.T, T);
+    err_kabsch += transErr(K, T);
+  }
+  INFO("mean translation error: refined " << err_refined / trials << " m, Kabsch " << err_kabsch / trials << " m");
+  CHECK(err_refined < 0.8 * err_kabsch);
+}
+
+TEST_CASE("scaleMotion extrapolates a relative motion") {
+  const Eigen::Isometry3d T = motion(6, 0, {0.02, 0, 0.04});
+  const Eigen::Isometry3d T2 = scaleMotion(T, 2.0);
+  CHECK(angleDeg(T2, Eigen::Isometry3d::Identity()) == Approx(12.0).epsilon(1e-9));
+  CHECK(T2.translation().x() == Approx(0.04));
+  CHECK(angleDeg(scaleMotion(T, 1.0), T) < 1e-9);
+}
+
+TEST_CASE("keyframe method recovers a rendered trajectory and switches keyframes") {
+  const Rendered& s = textured90();
+  VoParams p;  // defaults: the keyframe method
+  REQUIRE(p.vo_method() == VoMethod::kKeyframe);
+  const Run run = runVo(s, p);
+  const double ate = computeAte(s.gt, run.est).rmse_m;
+  VoParams paper = namedParams("manual");
+  const double ate_paper = computeAte(s.gt, runVo(s, paper).est).rmse_m;
+  INFO("ATE keyframe " << ate << " m, paper " << ate_paper << " m");
+  CHECK(ate < 0.006);
+  CHECK(ate < ate_paper);
+  int keyframes = 0, skipped_back = 0, failed = 0;
+  for (const FrameResult& r : run.res) {
+    keyframes += r.is_keyframe;
+    if (r.status == VoStatus::kSuccess && r.ref_seq + 1 < r.seq) ++skipped_back;
+    failed += r.status != VoStatus::kSuccess && r.status != VoStatus::kFirstFrame;
+  }
+  CHECK(failed == 0);
+  CHECK(keyframes >= 2);                       // the keyframe changed as the view moved
+  CHECK(keyframes < static_cast<int>(s.frames.size()) / 3);
+  CHECK(skipped_back > static_cast<int>(s.frames.size()) / 2);  // most frames matched an older keyframe
+  // Every result names a keyframe that was one.
+  std::vector<bool> was_kf(s.frames.size(), false);
+  for (const FrameResult& r : run.res) {
+    if (r.status == VoStatus::kSuccess) CHECK(was_kf[r.ref_seq]);
+    if (r.is_keyframe) was_kf[r.seq] = true;
+  }
+}
+
+TEST_CASE("keyframe method bridges a failed frame with the motion prior") {
+  const Rendered& s = textured90();
+  VoParams p;
+  const int bad = 40;
+  const Run run = runVo(s, p, bad);
+  const FrameResult& r = run.res[bad];
+  CHECK(r.status == VoStatus::kInsufficientFeatures);
+  // The carried pose is much closer to the truth than holding the previous pose would be.
+  const Eigen::Isometry3d gt_prev = s.gt[bad - 1].T_world_cam, gt_bad = s.gt[bad].T_world_cam;
+  const Eigen::Isometry3d T0 = s.gt[0].T_world_cam.inverse();
+  const double step = transErr(gt_prev, gt_bad);
+  REQUIRE(step > 0.003);
+  const double carried = transErr(T0 * gt_bad, run.est[bad].T_world_cam);
+  const double held = transErr(T0 * gt_bad, run.est[bad - 1].T_world_cam);
+  INFO("frame step " << step << " m, carried error " << carried << " m, held error " << held << " m");
+  CHECK(carried < 0.5 * held);
+  // Without the prior the pose is held.
+  p.motion_prior = 0;
+  const Run held_run = runVo(s, p, bad);
+  CHECK(transErr(held_run.est[bad].T_world_cam, held_run.est[bad - 1].T_world_cam) < 1e-12);
+  // Tracking resumes after the failed frame.
+  CHECK(run.res[bad + 1].status == VoStatus::kSuccess);
+  CHECK(computeAte(s.gt, run.est).rmse_m < 0.008);
+}
+
+TEST_CASE("keyframe method is deterministic per seed") {
+  const Rendered& s = textured90();
+  VoParams p;
+  p.seed = 3;
+  const Run a = runVo(s, p), b = runVo(s, p);
+  for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == b.est[i].T_world_cam.matrix());
+}
