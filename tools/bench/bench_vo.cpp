@@ -397,7 +397,7 @@ int main(int argc, char** argv) {
           cfg.label = c;
         }
       } catch (const std::exception& e) {
-        throw cli::UsageError("--configs: '" + c + "': " + e.what() + " (expected a named set or an existing YAML file)");
+        throw cli::UsageError("--configs: " + std::string(e.what()));
       }
       if (std::string e = validate(cfg.params); !e.empty()) throw cli::UsageError("--configs: '" + c + "': " + e);
       for (const auto& o : configs)
