@@ -1,5 +1,6 @@
 cmake_minimum_required(VERSION 3.16)
-project(rgbdvo VERSION 0.1.0 LANGUAGES CXX)
+project(rgbdvo VERSION 0.1.0 LANGUAGES CXX
+  DESCRIPTION "RGB-D visual odometry (AKAZE + two-loop RANSAC/Kabsch) that tunes itself, publishing over LCM")
 
 # rgbdvo: RGB-D visual odometry that tunes itself. One library per folder:
 #   core/    VO + trajectory metrics (Eigen, OpenCV only; no threads, no I/O beyond metrics)
@@ -9,6 +10,10 @@ project(rgbdvo VERSION 0.1.0 LANGUAGES CXX)
 #   lcm/     the .lcm types (lcm-gen at build time) and the publishing side
 #   tools/   the runtime loop, CLI commands and the `rgbdvo` executable, benchmarks
 #   tests/   Catch2 v2 through ctest
+#
+# Consumers: `cmake --install` + find_package(rgbdvo) (targets rgbdvo::core, ::config, ::drivers,
+# ::tuner, ::lcm, ::app), pkg-config rgbdvo, or add_subdirectory(rgbdvo) (same rgbdvo:: names as
+# aliases). `cpack -G DEB` packages the install tree (cmake/packaging.cmake).
 
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -18,20 +23,39 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
+# Built as the top project (not through add_subdirectory): tests and benchmarks default on.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(RGBDVO_TOP_LEVEL ON)
+else()
+  set(RGBDVO_TOP_LEVEL OFF)
+endif()
+
+option(BUILD_SHARED_LIBS "Build the rgbdvo libraries as shared objects (default: static)" OFF)
 option(RGBDVO_NATIVE "Compile with -march=native (the binary then runs only on CPUs like this one)" OFF)
 option(RGBDVO_WITH_LCM "Build LCM publishing, the runtime sinks and `rgbdvo listen`" ON)
 option(RGBDVO_WITH_OPENNI2 "Build the OpenNI2 frame source" ON)
-option(RGBDVO_BUILD_TESTS "Build the Catch2 test suite" ON)
-option(RGBDVO_BUILD_BENCH "Build benchmarks (needs opencv contrib rgbd)" ON)
+option(RGBDVO_BUILD_TESTS "Build the Catch2 test suite" ${RGBDVO_TOP_LEVEL})
+option(RGBDVO_BUILD_BENCH "Build benchmarks (needs opencv contrib rgbd)" ${RGBDVO_TOP_LEVEL})
+option(RGBDVO_INSTALL "Generate install rules (and the CPack package)" ${RGBDVO_TOP_LEVEL})
 
 if(RGBDVO_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-Wall -Wextra)
 
-set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
-set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
-set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
+# Position-independent even when static, so the libraries can go into a downstream shared
+# library or plugin (and tests/openni2_fake's driver module).
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+
+include(GNUInstallDirs)
+# Installed executables find the installed shared libraries beside them, wherever the prefix is
+# (also a .deb unpacked with dpkg -x into a scratch root).
+if(NOT DEFINED CMAKE_INSTALL_RPATH)
+  set(CMAKE_INSTALL_RPATH "$ORIGIN/../${CMAKE_INSTALL_LIBDIR}")
+endif()
 
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
@@ -52,8 +76,11 @@ if(RGBDVO_WITH_OPENNI2)
   endif()
 endif()
 
-# Headers are included as "core/x.hpp", "drivers/x.hpp", ... from the top of the tree.
-include_directories(${CMAKE_SOURCE_DIR})
+# Headers are included as "core/x.hpp", "drivers/x.hpp", ... from the top of the tree; each
+# library target carries that include path (cmake/rgbdvo_library.cmake), and
+# "rgbdvo/version.hpp" (generated: RGBDVO_VERSION, from project(VERSION)).
+configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/rgbdvo/version.hpp @ONLY)
+include(cmake/rgbdvo_library.cmake)
 
 add_subdirectory(core)
 add_subdirectory(config)
@@ -63,6 +90,10 @@ if(RGBDVO_WITH_LCM)
   add_subdirectory(lcm)
 endif()
 add_subdirectory(tools)
+if(RGBDVO_INSTALL)
+  include(cmake/install.cmake)
+  include(cmake/packaging.cmake)
+endif()
 if(RGBDVO_BUILD_TESTS)
   find_package(Catch2 REQUIRED)
   enable_testing()

@@ -2,6 +2,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <sstream>
 
@@ -202,6 +203,17 @@ RunConfig loadRunConfig(const std::string& path) {
   return rc;
 }
 
-std::string configDir() { return RGBDVO_CONFIG_DIR; }
+std::string configDir() {
+  namespace fs = std::filesystem;
+  if (const char* e = std::getenv("RGBDVO_CONFIG_DIR"); e && *e) return e;
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  if (!ec) {
+    const fs::path installed = exe.parent_path().parent_path() / "share" / "rgbdvo" / "config";
+    if (fs::is_directory(installed, ec)) return installed.string();
+  }
+  if (fs::is_directory(RGBDVO_SOURCE_CONFIG_DIR, ec)) return RGBDVO_SOURCE_CONFIG_DIR;
+  return RGBDVO_INSTALL_CONFIG_DIR;
+}
 
 }  // namespace rgbdvo

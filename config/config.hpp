@@ -68,7 +68,8 @@ struct RunConfig {
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.
 RunConfig loadRunConfig(const std::string& path);
 
-/// Directory of the shipped config files (config/ in the source tree).
+/// Directory of the shipped config files: $RGBDVO_CONFIG_DIR, else an install's
+/// <exe>/../share/rgbdvo/config, else config/ in the source tree this was built from.
 std::string configDir();
 
 }  // namespace rgbdvo

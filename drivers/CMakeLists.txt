@@ -1,6 +1,6 @@
 # rgbdvo_drivers: frame sources. TUM replay and the synthetic bench always; OpenNI2 optionally.
 file(GLOB RGBDVO_DRIVER_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(rgbdvo_drivers STATIC ${RGBDVO_DRIVER_SOURCES})
+rgbdvo_library(rgbdvo_drivers drivers ${RGBDVO_DRIVER_SOURCES})
 target_link_libraries(rgbdvo_drivers PUBLIC rgbdvo_core rgbdvo_config opencv_imgcodecs Threads::Threads)
 if(RGBDVO_WITH_OPENNI2)
   file(GLOB RGBDVO_OPENNI2_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/openni2/*.cpp)

@@ -6,7 +6,7 @@
 #   ${CMAKE_BINARY_DIR}/lcm_gen/cpp/rgbdvo/*.hpp     (C++11, header-only)
 #   ${CMAKE_BINARY_DIR}/lcm_gen/python/rgbdvo/*.py   (for tools/listen.py)
 file(GLOB RGBDVO_LCM_TYPES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/types/*.lcm)
-set(RGBDVO_LCM_GEN_DIR ${CMAKE_BINARY_DIR}/lcm_gen)
+set(RGBDVO_LCM_GEN_DIR ${PROJECT_BINARY_DIR}/lcm_gen)
 set(RGBDVO_LCM_GEN_DIR ${RGBDVO_LCM_GEN_DIR} PARENT_SCOPE)
 set(gen_cpp)
 set(gen_py ${RGBDVO_LCM_GEN_DIR}/python/rgbdvo/__init__.py)
@@ -30,9 +30,11 @@ add_custom_command(
 add_custom_target(rgbdvo_lcm_gen ALL DEPENDS ${gen_cpp} ${gen_py})
 
 file(GLOB RGBDVO_LCM_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
-add_library(rgbdvo_lcm STATIC ${RGBDVO_LCM_SOURCES})
+rgbdvo_library(rgbdvo_lcm lcm ${RGBDVO_LCM_SOURCES})
 add_dependencies(rgbdvo_lcm rgbdvo_lcm_gen)
-target_include_directories(rgbdvo_lcm PUBLIC ${RGBDVO_LCM_GEN_DIR}/cpp)
+# The generated headers are installed as include/rgbdvo/*.hpp, found there through include/.
+target_include_directories(rgbdvo_lcm PUBLIC $<BUILD_INTERFACE:${RGBDVO_LCM_GEN_DIR}/cpp>)
 target_link_libraries(rgbdvo_lcm PUBLIC rgbdvo_core PkgConfig::LCM Threads::Threads)
-target_compile_definitions(rgbdvo_lcm PUBLIC RGBDVO_HAVE_LCM=1
-  RGBDVO_LCM_PYTHON_DIR="${RGBDVO_LCM_GEN_DIR}/python")
+target_compile_definitions(rgbdvo_lcm PUBLIC RGBDVO_HAVE_LCM=1)
+set(RGBDVO_LCM_TYPES ${RGBDVO_LCM_TYPES} PARENT_SCOPE)
+set(RGBDVO_LCM_GEN_CPP ${gen_cpp} PARENT_SCOPE)

@@ -4,11 +4,11 @@
 include(Catch)
 add_library(rgbdvo_test_main STATIC test_main.cpp)
 target_link_libraries(rgbdvo_test_main PUBLIC Catch2::Catch2)
-get_filename_component(RGBDVO_DEFAULT_DATA "${CMAKE_SOURCE_DIR}/../shared/data" ABSOLUTE)
+get_filename_component(RGBDVO_DEFAULT_DATA "${PROJECT_SOURCE_DIR}/../shared/data" ABSOLUTE)
 target_compile_definitions(rgbdvo_test_main PUBLIC
   RGBDVO_DEFAULT_DATA="${RGBDVO_DEFAULT_DATA}"
-  RGBDVO_BIN_DIR="${CMAKE_BINARY_DIR}/bin"
-  RGBDVO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+  RGBDVO_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
+  RGBDVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)

@@ -1,7 +1,7 @@
 # tools/app: the runtime loop, sinks and CLI helpers (rgbdvo_app); tools/cmd_*.cpp: one file per
 # `rgbdvo` subcommand, each registering itself; tools/bench/*.cpp: one benchmark executable each.
 file(GLOB RGBDVO_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/app/*.cpp)
-add_library(rgbdvo_app STATIC ${RGBDVO_APP_SOURCES})
+rgbdvo_library(rgbdvo_app app ${RGBDVO_APP_SOURCES})
 target_link_libraries(rgbdvo_app PUBLIC rgbdvo_drivers rgbdvo_tuner rgbdvo_config rgbdvo_core Threads::Threads)
 if(TARGET rgbdvo_lcm)
   target_link_libraries(rgbdvo_app PUBLIC rgbdvo_lcm)
@@ -11,7 +11,7 @@ file(GLOB RGBDVO_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*
 add_executable(rgbdvo main.cpp ${RGBDVO_CMD_SOURCES})
 target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
 # `rgbdvo eval --plot` finds tools/plot_trajectory.py in the source tree it was built from.
-target_compile_definitions(rgbdvo PRIVATE RGBDVO_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(rgbdvo PRIVATE RGBDVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 
 if(RGBDVO_BUILD_BENCH)
   file(GLOB RGBDVO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

@@ -1,4 +1,5 @@
 // rgbdvo: the one executable. Subcommands live in tools/cmd_*.cpp and register themselves.
+#include "rgbdvo/version.hpp"
 #include "tools/app/cli.hpp"
 
 #include <exception>
@@ -7,7 +8,8 @@
 using namespace rgbdvo;
 
 static void usage(std::ostream& os) {
-  os << "usage: rgbdvo <command> [options]   (rgbdvo <command> --help for details)\n\ncommands:\n";
+  os << "usage: rgbdvo <command> [options]   (rgbdvo <command> --help for details)\n"
+        "       rgbdvo --version\n\ncommands:\n";
   for (const auto& [name, info] : cli::commands()) os << "  " << name << std::string(10 - std::min<size_t>(9, name.size()), ' ') << info.summary << "\n";
 }
 
@@ -17,6 +19,10 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::string name = argv[1];
+  if (name == "--version" || name == "version") {
+    std::cout << "rgbdvo " << kVersion << "\n";
+    return 0;
+  }
   if (name == "--help" || name == "-h" || name == "help") {
     usage(std::cout);
     return 0;

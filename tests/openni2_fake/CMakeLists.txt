@@ -43,8 +43,8 @@ target_link_options(RgbdvoFakeDevice PRIVATE -Wl,--no-undefined)
 # With the synthetic bench in the tree (drivers/synth_*), the device can serve its scenarios
 # (RGBDVO_FAKE_SCENARIO). Its sources are compiled into the module again, position-independent,
 # rather than linking the static rgbdvo_drivers (not built with -fPIC).
-set(synth_sources ${CMAKE_SOURCE_DIR}/drivers/synth_scene.cpp ${CMAKE_SOURCE_DIR}/drivers/synth_scenario.cpp
-  ${CMAKE_SOURCE_DIR}/drivers/synth_render.cpp ${CMAKE_SOURCE_DIR}/drivers/synth_sequence.cpp)
+set(synth_sources ${PROJECT_SOURCE_DIR}/drivers/synth_scene.cpp ${PROJECT_SOURCE_DIR}/drivers/synth_scenario.cpp
+  ${PROJECT_SOURCE_DIR}/drivers/synth_render.cpp ${PROJECT_SOURCE_DIR}/drivers/synth_sequence.cpp)
 set(have_synth ON)
 foreach(f ${synth_sources})
   if(NOT EXISTS ${f})
@@ -52,10 +52,10 @@ foreach(f ${synth_sources})
   endif()
 endforeach()
 if(have_synth)
-  target_sources(RgbdvoFakeDevice PRIVATE ${synth_sources} ${CMAKE_SOURCE_DIR}/core/camera.cpp
-    ${CMAKE_SOURCE_DIR}/core/trajectory.cpp ${CMAKE_SOURCE_DIR}/core/frame.cpp)
+  target_sources(RgbdvoFakeDevice PRIVATE ${synth_sources} ${PROJECT_SOURCE_DIR}/core/camera.cpp
+    ${PROJECT_SOURCE_DIR}/core/trajectory.cpp ${PROJECT_SOURCE_DIR}/core/frame.cpp)
   target_compile_definitions(RgbdvoFakeDevice PRIVATE RGBDVO_FAKE_HAVE_SYNTH=1)
-  target_include_directories(RgbdvoFakeDevice PRIVATE ${CMAKE_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_include_directories(RgbdvoFakeDevice PRIVATE ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(RgbdvoFakeDevice PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
   set(fake_scenario textured)  # the ATE check records the bench's scenario
 else()
@@ -64,7 +64,7 @@ endif()
 # The driver API header has unused parameters and old-style casts we do not own.
 target_compile_options(RgbdvoFakeDevice PRIVATE -Wno-unused-parameter)
 
-file(GLOB openni2_tests CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/tests/test_openni2*.cpp)
+file(GLOB openni2_tests CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/tests/test_openni2*.cpp)
 foreach(src ${openni2_tests})
   get_filename_component(name ${src} NAME_WE)
   if(TARGET ${name})
@@ -86,6 +86,6 @@ endif()
 # `rgbdvo run` on openni2:REC.oni vs the same frames from a TUM folder (skipped, exit 77, until
 # this build has `rgbdvo run` and the tum: source).
 add_test(NAME "openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
-  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${CMAKE_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 90 "" ${fake_scenario})
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/check_ate_oni_vs_tum.sh ${PROJECT_BINARY_DIR}/bin ${RGBDVO_OPENNI2_FAKE_ROOT} 90 "" ${fake_scenario})
 set_tests_properties("openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay (ATE within 10 %)"
   PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)

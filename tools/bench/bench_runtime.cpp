@@ -171,7 +171,7 @@ void benchPublisherAlone(const std::string& url) {
 int main(int argc, char** argv) {
   try {
     cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {}, {"data", "reps", "frames", "lcm", "params"});
-    const std::string data = a.get("data", (fs::path(RGBDVO_CONFIG_DIR) / ".." / ".." / "shared" / "data").lexically_normal().string());
+    const std::string data = a.get("data", (fs::path(configDir()) / ".." / ".." / "shared" / "data").lexically_normal().string());
     const int reps = static_cast<int>(a.getInt("reps", 3));
     const int frames = static_cast<int>(a.getInt("frames", 0));
     const std::string url = a.get("lcm", "memq://");
