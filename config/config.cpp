@@ -3,6 +3,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <cstdlib>
+#include <cmath>
 #include <filesystem>
 #include <sstream>
 
@@ -89,6 +90,50 @@ CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
   return c;
 }
 
+// T_body_camera: {translation: [x, y, z], rpy_deg: [roll, pitch, yaw]} (R = Rz Ry Rx) or
+// {translation: [...], quaternion_wxyz: [w, x, y, z]}.
+Eigen::Isometry3d extrinsicFromNode(const std::string& path, const YAML::Node& m) {
+  const std::string key = "T_body_camera";
+  if (!m.IsMap()) throw ConfigError(where(path, m) + ": " + key + ": expected a map with translation and rpy_deg or quaternion_wxyz");
+  auto vec = [&](const YAML::Node& v, const std::string& name, size_t n) {
+    if (!v.IsSequence() || v.size() != n)
+      throw ConfigError(where(path, v) + ": " + key + "." + name + ": expected a list of " + std::to_string(n) + " numbers");
+    std::vector<double> out;
+    for (size_t i = 0; i < n; ++i) out.push_back(asNumber(path, key + "." + name, v[i]));
+    return out;
+  };
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  bool have_rotation = false;
+  for (const auto& kv : m) {
+    const std::string k = kv.first.as<std::string>();
+    if (k == "translation") {
+      const auto t = vec(kv.second, k, 3);
+      T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
+    } else if (k == "rpy_deg" || k == "quaternion_wxyz") {
+      if (have_rotation) throw ConfigError(where(path, kv.first) + ": " + key + ": give rpy_deg or quaternion_wxyz, not both");
+      have_rotation = true;
+      if (k == "rpy_deg") {
+        const auto a = vec(kv.second, k, 3);
+        const double d = M_PI / 180.0;
+        T.linear() = rotationFromRpy(a[0] * d, a[1] * d, a[2] * d);
+      } else {
+        const auto q = vec(kv.second, k, 4);
+        const double n = std::sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]);
+        if (!(std::abs(n - 1.0) <= 1e-3)) {
+          std::ostringstream os;
+          os << where(path, kv.second) << ": " << key << ".quaternion_wxyz has norm " << n << ": expected a unit quaternion (w, x, y, z)";
+          throw ConfigError(os.str());
+        }
+        T.linear() = Eigen::Quaterniond(q[0] / n, q[1] / n, q[2] / n, q[3] / n).toRotationMatrix();
+      }
+    } else {
+      throw ConfigError(where(path, kv.first) + ": unknown key '" + key + "." + k + "' (known: translation, rpy_deg, quaternion_wxyz)");
+    }
+  }
+  if (!have_rotation) throw ConfigError(where(path, m) + ": " + key + ": missing rpy_deg or quaternion_wxyz");
+  return T;
+}
+
 }  // namespace
 
 VoParams loadParamsFile(const std::string& path, const VoParams& base) {
@@ -148,6 +193,8 @@ RunConfig loadRunConfig(const std::string& path) {
       } else {
         rc.params = paramsFromNode(path, v, rc.params);
       }
+    } else if (key == "T_body_camera") {
+      rc.T_body_camera = extrinsicFromNode(path, v);
     } else if (key == "runtime" || key == "lcm" || key == "online_tuner") {
       if (!v.IsMap()) throw ConfigError(where(path, v) + ": " + key + ": expected a map");
       for (const auto& kv2 : v) {
@@ -197,7 +244,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else throw ConfigError(where(path, kv2.first) + ": unknown key '" + full + "'");
       }
     } else {
-      throw ConfigError(where(path, kv.first) + ": unknown section '" + key + "' (known: source, camera, params, runtime, lcm, online_tuner)");
+      throw ConfigError(where(path, kv.first) + ": unknown section '" + key + "' (known: source, camera, params, T_body_camera, runtime, lcm, online_tuner)");
     }
   }
   return rc;

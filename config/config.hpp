@@ -8,6 +8,8 @@
 #include "core/camera.hpp"
 #include "core/params.hpp"
 
+#include "lcm/body_frame.hpp"
+
 #include <stdexcept>
 #include <string>
 
@@ -28,12 +30,20 @@ VoParams resolveParams(const std::string& name_or_file, const VoParams& base = V
 /// distortion: [k1, k2, p1, p2, k3] (or the same under a `camera:` key). Throws ConfigError.
 CameraIntrinsics loadCameraFile(const std::string& path);
 
+/// The parameter set of `rgbdvo run` and `rgbdvo demo` when none is given (RunConfig::params'
+/// default). config/rgbdvo.yaml states every default too; a test checks that it loads to
+/// RunConfig{}.
+inline constexpr const char* kDefaultParams = "op2";
+
 /// Settings of `rgbdvo run` from a YAML config (see config/rgbdvo.yaml for every key).
 struct RunConfig {
   std::string source;            ///< "tum:DIR", "synth:NAME", "openni2:..." ("" = from CLI)
   bool has_camera = false;       ///< camera given in the file (else the source's own)
   CameraIntrinsics camera;
-  VoParams params;               ///< `params:` section, or `params: op2` / a file path
+  VoParams params = resolveParams(kDefaultParams);  ///< `params:` section, or `params: op2` / a file path
+  /// `T_body_camera:` (translation + rpy_deg or quaternion_wxyz): the camera-to-body extrinsic
+  /// applied to the LCM poses (lcm/body_frame.hpp, header-only: no LCM needed here).
+  Eigen::Isometry3d T_body_camera = opticalToBody();
   // runtime
   int queue_capacity = 4;        ///< frames buffered between capture and VO; full: drop the oldest
   bool realtime = false;         ///< pace replay at the recorded rate

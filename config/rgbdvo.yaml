@@ -4,6 +4,10 @@ source: synth:textured          # tum:DIR | synth:NAME | openni2: | openni2:URI 
 #camera: ros_default            # default: the source's own camera (a folder's camera.yaml, ROS default for TUM); a preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or a map:
 #camera: {preset: tum_fr1, depth_scale: 5000, distortion: [0, 0, 0, 0, 0]}
 params: op2                     # manual | op1 | op2 | a YAML file | a map of parameter: value
+T_body_camera:                  # camera-to-body extrinsic applied to the LCM poses (lcm/README.md)
+  translation: [0, 0, 0]        # camera origin in the body frame (x forward, y left, z up), metres
+  rpy_deg: [-90, 0, -90]        # R_body_camera = Rz(yaw) Ry(pitch) Rx(roll), or quaternion_wxyz: [w, x, y, z];
+                                # this default: the camera at the body origin looking along body x
 runtime:
   queue_capacity: 4             # frames between capture and VO; when full the oldest is dropped
   realtime: false               # pace replay at the recorded rate

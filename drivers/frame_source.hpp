@@ -4,6 +4,7 @@
 #include "core/camera.hpp"
 #include "core/frame.hpp"
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -41,6 +42,9 @@ class FrameSource {
   virtual std::string describe() const = 0;
   /// True when frames come from a live sensor (no pacing is applied to them).
   virtual bool isLive() const { return false; }
+  /// Frames the stream will deliver when known in advance (replays: TUM folder, scenario,
+  /// .oni), else -1 (live devices). For progress displays; bad frames count too.
+  virtual int64_t frameCount() const { return -1; }
 };
 
 /// Options common to all sources, from the CLI or YAML.

@@ -31,6 +31,7 @@ class SynthSource : public FrameSource {
   }
 
   CameraIntrinsics camera() const override { return seq_.camera(); }
+  int64_t frameCount() const override { return seq_.size(); }
 
   std::string describe() const override {
     const CameraIntrinsics& c = seq_.camera();

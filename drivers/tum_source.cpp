@@ -234,6 +234,7 @@ class TumSource final : public FrameSource {
 
   CameraIntrinsics camera() const override { return camera_; }
   std::string describe() const override { return desc_; }
+  int64_t frameCount() const override { return static_cast<int64_t>(pairs_.size()); }
 
  private:
   static std::string firstLine(const std::string& s) {

@@ -177,7 +177,8 @@ struct LcmPublisher::Impl {
   // Finite-difference state for pose_t.vel / rotation_rate (caller thread only).
   bool have_prev = false;
   int64_t prev_utime = 0;
-  Eigen::Isometry3d prev_T_world_cam = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d prev_T_local_body = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_body_cam = opticalToBody();
   std::thread thread;
 
   bool push(Item&& it, size_t n_messages) {
@@ -255,6 +256,8 @@ LcmPublisher::~LcmPublisher() {
 }
 
 const LcmChannels& LcmPublisher::channels() const { return impl_->channels; }
+void LcmPublisher::setBodyFrame(const Eigen::Isometry3d& T_body_camera) { impl_->T_body_cam = T_body_camera; }
+const Eigen::Isometry3d& LcmPublisher::bodyFrame() const { return impl_->T_body_cam; }
 const std::shared_ptr<LcmBus>& LcmPublisher::bus() const { return impl_->bus; }
 
 bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, uint64_t skipped_frames) {
@@ -269,15 +272,17 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   Impl::Item it;
   it.is_frame = true;
 
+  // bot_core.pose_t: the body in the local frame; vel in the local frame, rotation_rate in the
+  // body frame (both by finite difference against the previous published pose).
   rgbdvo::pose_t& p = it.pose;
-  const Eigen::Isometry3d& T = r.T_world_cur;
+  const Eigen::Isometry3d T = bodyPose(m.T_body_cam, r.T_world_cur);
   p.utime = r.utime;
   for (int i = 0; i < 3; ++i) p.pos[i] = T.translation()[i];
   quatWxyz(T.rotation(), p.orientation);
   const double dt_s = m.have_prev ? 1e-6 * static_cast<double>(r.utime - m.prev_utime) : 0.0;
   if (dt_s > 0) {
-    const Eigen::Vector3d v = (T.translation() - m.prev_T_world_cam.translation()) / dt_s;
-    const Eigen::AngleAxisd aa(m.prev_T_world_cam.rotation().transpose() * T.rotation());
+    const Eigen::Vector3d v = (T.translation() - m.prev_T_local_body.translation()) / dt_s;
+    const Eigen::AngleAxisd aa(m.prev_T_local_body.rotation().transpose() * T.rotation());
     const Eigen::Vector3d w = aa.axis() * aa.angle() / dt_s;
     for (int i = 0; i < 3; ++i) {
       p.vel[i] = v[i];
@@ -286,7 +291,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   }
   m.have_prev = true;
   m.prev_utime = r.utime;
-  m.prev_T_world_cam = T;
+  m.prev_T_local_body = T;
 
   rgbdvo::odometry_t& o = it.odom;
   o.utime = r.utime;
@@ -295,8 +300,9 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   o.status = static_cast<int8_t>(r.status);
   o.reference_reset = r.reference_reset;
   o.is_keyframe = r.is_keyframe;
-  for (int i = 0; i < 3; ++i) o.translation[i] = r.T_ref_cur.translation()[i];
-  quatWxyz(r.T_ref_cur.rotation(), o.orientation);
+  const Eigen::Isometry3d T_ref_cur = bodyPose(m.T_body_cam, r.T_ref_cur);
+  for (int i = 0; i < 3; ++i) o.translation[i] = T_ref_cur.translation()[i];
+  quatWxyz(T_ref_cur.rotation(), o.orientation);
   o.n_detected = r.n_detected;
   o.n_with_depth = r.n_with_depth;
   o.n_matched = r.n_matched;

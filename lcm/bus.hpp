@@ -12,6 +12,7 @@
 #pragma once
 
 #include "core/odometry.hpp"
+#include "lcm/body_frame.hpp"
 #include "tuner/tuning_event.hpp"
 
 #include <array>
@@ -92,6 +93,13 @@ class LcmPublisher {
   ~LcmPublisher();  ///< flushes (up to 2 s) and joins the thread
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;
+
+  /// The camera-to-body extrinsic applied to every published pose (lcm/body_frame.hpp); default
+  /// opticalToBody(). pose_t then carries T_local_body (x forward, z up), its vel in the local
+  /// frame and its rotation_rate in the body frame (bot_core's conventions); odometry_t's
+  /// T_ref_cur becomes the body's relative motion. Call before the first publishFrame.
+  void setBodyFrame(const Eigen::Isometry3d& T_body_camera);
+  const Eigen::Isometry3d& bodyFrame() const;
 
   /// Queues the frame's pose_t and odometry_t. `dropped_frames` / `skipped_frames` are the
   /// runtime's running totals. Returns false when the queue was full (both dropped, counted).

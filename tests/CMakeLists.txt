@@ -20,9 +20,31 @@ foreach(src ${RGBDVO_TEST_SOURCES})
   catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES TIMEOUT 600)
 endforeach()
 
-# Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here.
+# Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here; downstream/ is a
+# separate project, configured by its check script.
 file(GLOB RGBDVO_TEST_SUBDIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)
+list(REMOVE_ITEM RGBDVO_TEST_SUBDIRS ${CMAKE_CURRENT_SOURCE_DIR}/downstream/CMakeLists.txt)
 foreach(f ${RGBDVO_TEST_SUBDIRS})
   get_filename_component(d ${f} DIRECTORY)
   add_subdirectory(${d})
 endforeach()
+
+# Consumers: an installed prefix (find_package, pkg-config, lcm-gen from the installed types),
+# add_subdirectory, and the Debian packages (tests/downstream/check.sh).
+if(RGBDVO_INSTALL)
+  if(POLICY CMP0110)
+    cmake_policy(SET CMP0110 NEW)
+  endif()
+  set(check ${CMAKE_CURRENT_SOURCE_DIR}/downstream/check.sh)
+  add_test(NAME "downstream: cmake --install, then find_package(rgbdvo) + pkg-config builds and an lcm-gen subscriber decodes rgbdvo's log"
+    COMMAND bash ${check} install ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  add_test(NAME "downstream: add_subdirectory(rgbdvo) builds and runs the odometry on two frames"
+    COMMAND bash ${check} subdir ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  add_test(NAME "package: cpack -G DEB control fields, file lists, rgbdvo --version from a fresh root"
+    COMMAND bash ${check} deb ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+  set_tests_properties(
+    "downstream: cmake --install, then find_package(rgbdvo) + pkg-config builds and an lcm-gen subscriber decodes rgbdvo's log"
+    "downstream: add_subdirectory(rgbdvo) builds and runs the odometry on two frames"
+    "package: cpack -G DEB control fields, file lists, rgbdvo --version from a fresh root"
+    PROPERTIES TIMEOUT 900)
+endif()

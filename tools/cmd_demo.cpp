@@ -29,7 +29,7 @@ them with an in-process subscriber, and prints the run summary, the ATE against 
 ground truth, and what the subscriber counted.
   --source SPEC   another source (default synth:textured)
   --frames N      frames (default 300)
-  --params P      manual | op1 | op2 | FILE (default op2)
+  --params P      manual | op1 | op2 | FILE (default: run's default, config/config.hpp kDefaultParams)
   --trajectory F  also write the TUM trajectory
 )";
 }  // namespace
@@ -43,7 +43,7 @@ static int demoCommand(const std::vector<std::string>& argv) {
   const std::string spec = a.get("source", "synth:textured");
   const long long frames = a.getInt("frames", 300);
   if (frames < 1) throw cli::UsageError("--frames = " + std::to_string(frames) + ": expected >= 1");
-  const VoParams params = resolveParams(a.get("params", "op2"));
+  const VoParams params = a.has("params") ? resolveParams(a.get("params")) : RunConfig{}.params;
 
   SourceOptions so;
   so.frames = static_cast<int>(frames);

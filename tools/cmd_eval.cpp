@@ -2,6 +2,7 @@
 #include "core/metrics.hpp"
 #include "core/trajectory.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/run_eval.hpp"
 
 #include <cmath>
 #include <cstdio>
@@ -35,7 +36,8 @@ camera to world, seconds and metres).
   --est FILE          estimated trajectory
   --max-dt S          association tolerance, seconds (default 0.02): every pose of the shorter
                       trajectory takes the nearest stamp of the other, kept when |dt| <= S (evo)
-  --delta-frames N    RPE over N associated poses (default 1), as evo_rpe --delta N --delta_unit f
+  --delta-frames N    RPE over N associated poses (default 1, as in `rgbdvo run`'s summary),
+                      as evo_rpe --delta N --delta_unit f
   --all-pairs         with --delta-frames: every pair (k, k+N), not only (0,N), (N,2N), ... (evo --all_pairs)
   --delta-seconds S   RPE over S seconds instead, as TUM evaluate_rpe.py --fixed_delta --delta S
   --rpe-error KIND    paper (default): E = (G_i^-1 G_j)^-1 (P_i^-1 P_j), TUM paper eq. 1 and evo;
@@ -186,7 +188,7 @@ int runEval(const std::vector<std::string>& argv) {
   const double max_dt = args.getDouble("max-dt", 0.02);
   if (!(max_dt >= 0) || !std::isfinite(max_dt)) throw cli::UsageError("--max-dt = " + args.get("max-dt") + ": expected seconds >= 0");
   const bool by_time = args.has("delta-seconds");
-  const long long delta_frames = args.getInt("delta-frames", 1);
+  const long long delta_frames = args.getInt("delta-frames", kRpeDeltaFrames);
   const double delta_s = args.getDouble("delta-seconds", 1.0);
   if (!by_time && delta_frames < 1) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": expected an integer >= 1");
   if (by_time && !(delta_s > 0 && std::isfinite(delta_s))) throw cli::UsageError("--delta-seconds = " + args.get("delta-seconds") + ": expected seconds > 0");

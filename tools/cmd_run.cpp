@@ -1,7 +1,9 @@
 // rgbdvo run: replay a source (or run a live one) through the odometry and the sinks.
 #include "config/config.hpp"
 #include "drivers/frame_source.hpp"
+#include "rgbdvo/version.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/log.hpp"
 #include "tools/app/online_hook.hpp"
 #include "tools/app/report.hpp"
 #include "tools/app/run_eval.hpp"
@@ -13,6 +15,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <csignal>
 #include <cstdio>
@@ -33,12 +36,13 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
 
   --source SPEC        tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
   --config FILE        run configuration (see config/rgbdvo.yaml); options below override it
-  --params P           manual | op1 | op2 | FILE (YAML parameter file)
+  --params P           manual | op1 | op2 | FILE (YAML parameter file); default: %DEFAULT_PARAMS%
   --trajectory OUT     TUM trajectory, written and flushed line by line (required)
   --stats OUT.csv      one row per frame: every result field, stage times, counters
   --lcm URL            publish rgbdvo.pose_t / odometry_t / tuning_event_t: memq://,
                        udpm://239.255.76.67:7667?ttl=0 (needs a multicast route),
-                       file://LOG?mode=w (record a log)
+                       file://LOG?mode=w (record a log); poses in the body frame of the
+                       config's T_body_camera (lcm/README.md); an empty URL is refused
   --realtime           pace replay at the recorded rate (frames are then dropped, oldest
                        first, when the VO falls behind; without it replay processes every frame)
   --queue N            frames buffered between capture and VO (default 4)
@@ -53,6 +57,9 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
                        params_version to its parameters
   --online-fitness F   self (default: no ground truth needed) | rpe (window RPE vs --gt)
   --quiet              no progress line
+  --progress           progress (frames done of total, ETA) also when stderr is not a
+                       terminal: a plain line every 2 s
+  --log-level L, --log-file F   see `rgbdvo --help`
 Exit codes: 0 done (also after SIGINT/SIGTERM: the frame in hand is finished and every output
 flushed), 2 usage error, 1 runtime error (unreadable input, source failure, LCM unreachable).
 )";
@@ -63,10 +70,12 @@ std::string sigName(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIG
 
 static int runCommand(const std::vector<std::string>& argv) {
   if (cli::wantsHelp(argv)) {
-    std::cout << kHelp;
+    std::string help = kHelp;
+    help.replace(help.find("%DEFAULT_PARAMS%"), 16, kDefaultParams);
+    std::cout << help;
     return 0;
   }
-  cli::Args a(argv, {"realtime", "quiet", "online"},
+  cli::Args a(argv, {"realtime", "quiet", "online", "progress"},
               {"source", "config", "params", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue",
                "online-fitness"});
   if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
@@ -122,12 +131,16 @@ static int runCommand(const std::vector<std::string>& argv) {
   });
 
   // LCM next: an unreachable URL should fail before any frame is read.
+  if (a.has("lcm") && a.get("lcm").empty())
+    throw cli::UsageError("--lcm '': expected a URL (memq://, udpm://ADDR:PORT?ttl=N, file://LOG?mode=w); "
+                          "leave --lcm out to publish nothing");
   const std::string lcm_url = a.get("lcm", cfg.lcm_url);
 #ifdef RGBDVO_HAVE_LCM
   std::shared_ptr<LcmPublisher> publisher;
   if (!lcm_url.empty()) {
     LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel};
     publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
+    publisher->setBodyFrame(cfg.T_body_camera);
   }
 #else
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
@@ -174,7 +187,14 @@ static int runCommand(const std::vector<std::string>& argv) {
 #endif
   rt.addSink(collector);
   rt.addSink(std::make_shared<LogSink>(std::cerr));
-  if (!a.flag("quiet") && cli::stderrIsTty()) rt.addSink(std::make_shared<ProgressSink>(std::cerr));
+  if (!a.flag("quiet") && (a.flag("progress") || cli::stderrIsTty())) {
+    // Live sources have no total; a --frames limit caps a replay's.
+    int64_t total = rt.source().isLive() ? -1 : rt.source().frameCount();
+    if (total >= 0 && frames > 0) total = std::min<int64_t>(total, frames);
+    rt.addSink(std::make_shared<ProgressSink>(std::cerr, total, cli::stderrIsTty()));
+  }
+  log::info("rgbdvo " + std::string(kVersion) + " run: " + rt.source().describe() + ", trajectory " + traj_path +
+            (lcm_url.empty() ? "" : ", LCM " + lcm_url));
 
   rt_ptr.store(&rt);
   if (stop_flag.load()) rt.requestStop();

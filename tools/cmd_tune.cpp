@@ -32,7 +32,7 @@ box; every candidate reuses that work (see tuner/README.md).
   --objective ate|rpe      ATE RMSE or translational RPE RMSE over 1 s (default ate)
   --rpe-frames N           RPE over N frames instead of 1 s
   --params all|tau_a       all five theta parameters, or tau_A alone with the RANSAC ones from --base
-  --base SET|FILE          manual | op1 | op2 | YAML: fixed parameters and the baseline (default op2)
+  --base SET|FILE          manual | op1 | op2 | YAML: fixed parameters and the baseline (default: run's default)
   --threads N              evaluation threads (default 2)
   --seed S                 optimizer seed (default 1)
   --seeds K                VO seeds 1..K every candidate is averaged over (common random numbers, default 1)
@@ -125,7 +125,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
   oo.vo_seeds.clear();
   for (int s = 1; s <= n_seeds; ++s) oo.vo_seeds.push_back(static_cast<uint64_t>(s));
 
-  const std::string base_name = a.get("base", "op2");
+  const std::string base_name = a.get("base", kDefaultParams);
   const VoParams base = resolveParams(base_name);
   SearchSpace space = tuningSpace(strategy, tau_lo, tau_hi);
   SourceOptions so;
@@ -200,6 +200,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
     throw std::runtime_error("no candidate could be scored (every VO run failed); see " + (out / "evaluations.csv").string());
 
   VoParams best = space.apply(base, r.best_x);
+  const std::vector<std::string> on_bound = space.onBound(r.best_x);
   {
     std::ofstream y(out / "best.yaml");
     y << "# rgbdvo tune: method " << method << ", objective " << toString(oo.metric) << ", params " << strategy
@@ -207,6 +208,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
     for (const auto& d : dirs) y << "# sequence " << d << "\n";
     y << "# best fitness " << fmt(r.best_fitness, 9) << " m after " << r.evaluations << " evaluations, "
       << r.iterations << " iterations (" << toString(r.stop) << ")\n";
+    for (const auto& w : on_bound) y << "# warning: " << w << "\n";
     y << toYaml(best);
     if (!y) throw std::runtime_error((out / "best.yaml").string() + ": cannot write");
   }
@@ -219,6 +221,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
   sum << "best theta:";
   for (const auto& n : thetaNames()) sum << " " << n << "=" << fmt(getParam(best, *findParam(n)), 5);
   sum << "\n";
+  for (const auto& w : on_bound) sum << "warning: " << w << "\n";
   if (report_seeds > 0) {
     // Spread over VO seeds the tuner did not see (and those it did), winner vs the paper's sets.
     std::vector<uint64_t> rs;
@@ -250,6 +253,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
     s << sum.str();
   }
   std::cout << sum.str();
+  for (const auto& w : on_bound) std::cerr << "rgbdvo tune: warning: " << w << "\n";
 
   if (!a.flag("no-plot")) {
     const std::string script = findPlotScript();

@@ -1,6 +1,7 @@
 // rgbdvo: the one executable. Subcommands live in tools/cmd_*.cpp and register themselves.
 #include "rgbdvo/version.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/log.hpp"
 
 #include <exception>
 #include <iostream>
@@ -9,7 +10,9 @@ using namespace rgbdvo;
 
 static void usage(std::ostream& os) {
   os << "usage: rgbdvo <command> [options]   (rgbdvo <command> --help for details)\n"
-        "       rgbdvo --version\n\ncommands:\n";
+        "       rgbdvo --version\n\n"
+        "every command also takes --log-level debug|info|warning|error|off (default info) and\n"
+        "--log-file FILE (append the timestamped log lines there too)\n\ncommands:\n";
   for (const auto& [name, info] : cli::commands()) os << "  " << name << std::string(10 - std::min<size_t>(9, name.size()), ' ') << info.summary << "\n";
 }
 
@@ -35,12 +38,43 @@ int main(int argc, char** argv) {
   }
   std::vector<std::string> args(argv + 2, argv + argc);
   try {
-    return it->second.run(args);
+    // --log-level / --log-file belong to every command: taken out here, before its own parsing.
+    std::vector<std::string> rest;
+    for (size_t i = 0; i < args.size(); ++i) {
+      std::string key = args[i], value;
+      bool inline_value = false;
+      if (const size_t eq = key.find('='); key.rfind("--log-", 0) == 0 && eq != std::string::npos) {
+        value = key.substr(eq + 1);
+        key = key.substr(0, eq);
+        inline_value = true;
+      }
+      if (key != "--log-level" && key != "--log-file") {
+        rest.push_back(args[i]);
+        continue;
+      }
+      if (!inline_value) {
+        if (i + 1 >= args.size()) throw cli::UsageError(key + " needs a value");
+        value = args[++i];
+      }
+      if (key == "--log-level") {
+        log::Level l;
+        if (!log::parseLevel(value, l))
+          throw cli::UsageError("--log-level = '" + value + "': expected debug, info, warning, error or off");
+        log::setLevel(l);
+      } else {
+        if (value.empty()) throw cli::UsageError("--log-file = '': expected a file path");
+        log::setFile(value);
+      }
+    }
+    log::debug("rgbdvo " + std::string(kVersion) + " " + name);
+    return it->second.run(rest);
   } catch (const cli::UsageError& e) {
     std::cerr << "rgbdvo " << name << ": " << e.what() << "\n";
+    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + e.what());
     return 2;
   } catch (const std::exception& e) {
     std::cerr << "rgbdvo " << name << ": error: " << e.what() << "\n";
+    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": error: " + e.what());
     return 1;
   }
 }

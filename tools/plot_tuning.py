@@ -40,16 +40,27 @@ def compare(out):
 
 
 def main():
-    if len(sys.argv) == 3 and sys.argv[1] == "--compare":
+    import argparse
+    ap = argparse.ArgumentParser(description=__doc__.strip().split("\n")[0],
+                                 epilog="\n".join(__doc__.strip().split("\n")[1:]),
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("out", nargs="?", help="the --out folder of `rgbdvo tune` (evaluations.csv, iterations.csv)")
+    ap.add_argument("--compare", metavar="DIR", help="bench_tuner compare: DIR/compare.csv -> DIR/compare.png")
+    args = ap.parse_args()
+    if args.compare is not None:
+        if args.out is not None:
+            ap.error("give OUT_DIR or --compare DIR, not both")
         try:
-            return compare(sys.argv[2])
+            return compare(args.compare)
         except ImportError:
             print("plot_tuning.py: matplotlib is missing (apt-get install python3-matplotlib)", file=sys.stderr)
             return 1
-    if len(sys.argv) != 2:
-        print(__doc__.strip(), file=sys.stderr)
-        return 2
-    out = sys.argv[1]
+        except OSError as e:
+            print(f"plot_tuning.py: {e}", file=sys.stderr)
+            return 1
+    if args.out is None:
+        ap.error("missing OUT_DIR (the --out folder of `rgbdvo tune`)")
+    out = args.out
     try:
         import matplotlib
         matplotlib.use("Agg")

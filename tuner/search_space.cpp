@@ -2,6 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iomanip>
+#include <sstream>
 #include <stdexcept>
 
 namespace rgbdvo {
@@ -46,6 +48,20 @@ VoParams SearchSpace::apply(const VoParams& base, const Eigen::VectorXd& x) cons
   VoParams p = base;
   for (int i = 0; i < dims(); ++i) setParam(p, *dims_[i].spec, toValue(i, x[i]));
   return p;
+}
+
+std::vector<std::string> SearchSpace::onBound(const Eigen::VectorXd& x, double tol) const {
+  std::vector<std::string> out;
+  for (int i = 0; i < dims() && i < x.size(); ++i) {
+    const bool low = x[i] <= tol, high = x[i] >= 1.0 - tol;
+    if (!low && !high) continue;
+    const SearchDim& d = dims_[i];
+    std::ostringstream os;
+    os << std::setprecision(6) << d.spec->name << " = " << toValue(i, x[i]) << " is on the " << (low ? "lower" : "upper")
+       << " bound of its search box [" << d.lo << ", " << d.hi << "]: the optimum may lie outside it";
+    out.push_back(os.str());
+  }
+  return out;
 }
 
 Eigen::VectorXd SearchSpace::fromParams(const VoParams& p) const {

@@ -36,6 +36,11 @@ class SearchSpace {
   /// `base` with the searched dimensions set from x.
   VoParams apply(const VoParams& base, const Eigen::VectorXd& x) const;
   Eigen::VectorXd fromParams(const VoParams& p) const;
+  /// One line per dimension of `x` lying on a bound of the box (within `tol` of 0 or 1 in
+  /// normalised coordinates), e.g. "d_e1_m = 0.001 is on the lower bound of its search box
+  /// [0.001, 0.2]: the optimum may lie outside it". A tuned value there was stopped by the box,
+  /// not by the objective.
+  std::vector<std::string> onBound(const Eigen::VectorXd& x, double tol = 1e-3) const;
 
  private:
   std::vector<SearchDim> dims_;

@@ -278,6 +278,7 @@ class Openni2Source : public FrameSource, public openni::OpenNI::DeviceDisconnec
   CameraIntrinsics camera() const override { return camera_; }
   std::string describe() const override;
   bool isLive() const override { return !spec_.is_file || spec_.speed > 0; }
+  int64_t frameCount() const override { return spec_.is_file ? std::min(n_depth_, n_color_) : -1; }
 
   /// Called on a driver's thread.
   void onDeviceDisconnected(const openni::DeviceInfo* info) override {

@@ -35,11 +35,11 @@ void printAccuracy(std::ostream& os, const Trajectory& est, const GroundTruth& g
     os << std::fixed << std::setprecision(4) << "accuracy:   ATE rmse " << ate.rmse_m << " m (max " << ate.max_m
        << " m) over " << ate.matched << " poses";
     try {
-      const RpeResult rpe = computeRpeSeconds(gt.traj, est, 1.0);
-      os << "; RPE over 1 s: " << rpe.trans_rmse_m << " m, " << std::setprecision(3) << rpe.rot_rmse_deg << " deg over "
+      const RpeResult rpe = computeRpeFrames(gt.traj, est, kRpeDeltaFrames);
+      os << "; RPE over " << kRpeDeltaFrames << (kRpeDeltaFrames == 1 ? " frame: " : " frames: ") << rpe.trans_rmse_m << " m, " << std::setprecision(3) << rpe.rot_rmse_deg << " deg over "
          << rpe.pairs << " pairs";
     } catch (const std::exception& e) {
-      os << "; RPE over 1 s: none (" << e.what() << ")";
+      os << "; RPE over " << kRpeDeltaFrames << (kRpeDeltaFrames == 1 ? " frame" : " frames") << ": none (" << e.what() << ")";
     }
     os << " (vs " << gt.origin << ")\n";
     os.unsetf(std::ios::floatfield);

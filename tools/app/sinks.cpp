@@ -1,10 +1,13 @@
 #include "tools/app/sinks.hpp"
 
+#include "tools/app/log.hpp"
+
 #ifdef RGBDVO_HAVE_LCM
 #include "lcm/bus.hpp"
 #endif
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstring>
@@ -103,23 +106,32 @@ void StatsCsvSink::flush() {
 
 // ------------------------------------------------------------------------------------- LogSink
 
+void LogSink::emit(int level, const std::string& message) {
+  const auto l = static_cast<log::Level>(level);
+  if (!log::enabled(l)) return;
+  os_ << log::format(l, message);
+  log::fileOnly(l, message);
+}
+
 void LogSink::onTuningEvent(const TuningEvent& e) {
-  os_ << "rgbdvo: tuning " << toString(e.kind) << " job " << e.job_id << " (trigger frame " << e.trigger_seq
+  std::ostringstream m;
+  m << "tuning " << toString(e.kind) << " job " << e.job_id << " (trigger frame " << e.trigger_seq
       << ", window " << e.window_first_seq << ".." << e.window_last_seq << ", " << e.evaluations
       << " evaluations, fitness " << e.fitness_before << " -> " << e.fitness_after << ")"
-      << (e.message.empty() ? "" : ": " + e.message) << "\n";
+      << (e.message.empty() ? "" : ": " + e.message);
+  emit(static_cast<int>(log::Level::kInfo), m.str());
 }
 
 void LogSink::onWarning(const std::string& message) {
   ++warnings_;
   if (warnings_ <= max_lines_) {
-    os_ << "rgbdvo: warning: " << message << "\n";
-    if (warnings_ == max_lines_) os_ << "rgbdvo: further warnings are only counted\n";
+    emit(static_cast<int>(log::Level::kWarning), message);
+    if (warnings_ == max_lines_) emit(static_cast<int>(log::Level::kWarning), "further warnings are only counted");
   }
 }
 
 void LogSink::flush() {
-  if (warnings_ > max_lines_) os_ << "rgbdvo: " << warnings_ << " warnings in all\n";
+  if (warnings_ > max_lines_) emit(static_cast<int>(log::Level::kWarning), std::to_string(warnings_) + " warnings in all");
   os_.flush();
 }
 
@@ -130,22 +142,42 @@ void ProgressSink::onStart(const std::string& source, const CameraIntrinsics&) {
   os_ << "rgbdvo: " << source << "\n";
 }
 
+std::string ProgressSink::text(uint64_t done, int64_t total, double elapsed_s) {
+  std::ostringstream os;
+  os << "frame " << done;
+  if (total >= 0) {
+    os << "/" << total;
+    if (total > 0) os << " (" << std::min<uint64_t>(100, done * 100 / static_cast<uint64_t>(total)) << " %)";
+  }
+  const double fps = elapsed_s > 0 ? static_cast<double>(done) / elapsed_s : 0.0;
+  os << std::fixed << std::setprecision(1) << "  " << fps << " fps";
+  if (total >= 0 && fps > 0) {
+    const double left = std::max(0.0, static_cast<double>(total) - static_cast<double>(done)) / fps;
+    const long s = std::lround(left);
+    os << "  ETA " << s / 60 << ":" << std::setw(2) << std::setfill('0') << s % 60;
+  }
+  return os.str();
+}
+
 void ProgressSink::onFrame(const FrameResult& r, const RunCounters& c) {
   (r.status == VoStatus::kSuccess || r.status == VoStatus::kFirstFrame ? n_ok_ : n_failed_)++;
   const auto now = std::chrono::steady_clock::now();
-  if (printed_ && now - last_ < std::chrono::milliseconds(200)) return;
+  if (printed_ && now - last_ < std::chrono::milliseconds(terminal_ ? 200 : 2000)) return;
   last_ = now;
   printed_ = true;
   const double s = std::chrono::duration<double>(now - t0_).count();
+  // Frames done = everything the source handed out so far (processed, dropped, skipped), so the
+  // ETA of a paced replay that drops frames still ends at the source's last frame.
+  const uint64_t done = c.processed + c.dropped + c.skipped;
   std::ostringstream os;
-  os << std::fixed << std::setprecision(1) << "\rframe " << r.seq << "  " << (s > 0 ? c.processed / s : 0.0)
-     << " fps  ok " << n_ok_ << "  failed " << n_failed_ << "  dropped " << c.dropped << "  skipped " << c.skipped
-     << "  " << r.times.total << " ms   ";
+  os << (terminal_ ? "\r" : "") << text(done, total_, s) << std::fixed << std::setprecision(1) << "  ok " << n_ok_
+     << "  failed " << n_failed_ << "  dropped " << c.dropped << "  skipped " << c.skipped << "  " << r.times.total
+     << " ms" << (terminal_ ? "   " : "\n");
   os_ << os.str() << std::flush;
 }
 
 void ProgressSink::flush() {
-  if (printed_) os_ << "\n" << std::flush;
+  if (printed_ && terminal_) os_ << "\n" << std::flush;
   printed_ = false;
 }
 

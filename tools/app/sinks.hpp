@@ -44,8 +44,9 @@ class StatsCsvSink : public Sink {
   std::string path_;
 };
 
-/// Prints warnings (bad frames, rejected parameters) and tuning events, one line each, to a
-/// stream (stderr by default). After `max_lines` warnings it only counts them.
+/// Prints warnings (bad frames, rejected parameters) and tuning events (info), one timestamped
+/// line each (tools/app/log.hpp: level filter, copy in the --log-file), to a stream (stderr by
+/// default). After `max_lines` warnings it only counts them.
 class LogSink : public Sink {
  public:
   explicit LogSink(std::ostream& os, int max_lines = 20) : os_(os), max_lines_(max_lines) {}
@@ -55,15 +56,22 @@ class LogSink : public Sink {
   void flush() override;
 
  private:
+  void emit(int level, const std::string& message);
   std::ostream& os_;
   int max_lines_;
   int warnings_ = 0;
 };
 
-/// A one-line progress display on a terminal ("\r" updates at most 5 times a second).
+/// Progress: frames done of `total` (when the source knows it, >= 0) with an ETA for replays.
+/// On a terminal one line updated in place ("\r", at most 5 times a second); otherwise
+/// (`rgbdvo run --progress` into a file or pipe) a plain line every 2 seconds.
 class ProgressSink : public Sink {
  public:
-  explicit ProgressSink(std::ostream& os) : os_(os) {}
+  explicit ProgressSink(std::ostream& os, int64_t total = -1, bool terminal = true)
+      : os_(os), total_(total), terminal_(terminal) {}
+  /// The progress text after `done` frames in `elapsed_s` seconds: "frame 12/144 (8 %) ...
+  /// ETA 0:29" (no total, no ETA when total < 0).
+  static std::string text(uint64_t done, int64_t total, double elapsed_s);
   void onStart(const std::string& source, const CameraIntrinsics& camera) override;
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void flush() override;
@@ -71,6 +79,8 @@ class ProgressSink : public Sink {
  private:
   std::ostream& os_;
   std::chrono::steady_clock::time_point t0_, last_;
+  int64_t total_;
+  bool terminal_;
   uint64_t n_ok_ = 0, n_failed_ = 0;
   bool printed_ = false;
 };
