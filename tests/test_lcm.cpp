@@ -123,6 +123,7 @@ TEST_CASE("Published messages carry the frame result's fields, quaternions w-fir
   bus->lcm().subscribe("RGBDVO_POSE", &H::pose, &h);
   {
     LcmPublisher pub(bus, LcmChannels{});
+    pub.setBodyFrame(Eigen::Isometry3d::Identity());  // body = camera: the fields as computed (body frames: test_package)
     FrameResult r0;
     r0.seq = 6;
     r0.utime = 2'000'000;

@@ -45,7 +45,8 @@ camera to world, seconds and metres).
                       (same rotation error, translation differs slightly)
   --json              print one JSON object (ate_rmse_m, rpe_trans_rmse_m, rpe_rot_rmse_deg,
                       matched_poses, rpe_pairs, ...) instead of text
-  --plot OUT.png      also draw the aligned estimate vs ground truth and the RPE over time
+  --plot OUT.png      also draw the aligned estimate vs ground truth: top view coloured by ATE,
+                      side view, x/y/z [m] and roll/pitch/yaw [deg] over time, ATE and RPE over time
                       (runs tools/plot_trajectory.py with python3 + matplotlib; $RGBDVO_PYTHON
                       picks the interpreter, $RGBDVO_PLOT_SCRIPT the script)
 

@@ -44,7 +44,8 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
                        file://LOG?mode=w (record a log); poses in the body frame of the
                        config's T_body_camera (lcm/README.md); an empty URL is refused
   --realtime           pace replay at the recorded rate (frames are then dropped, oldest
-                       first, when the VO falls behind; without it replay processes every frame)
+                       first, when the VO falls behind; without it replay processes every frame,
+                       .oni recordings too: openni2:FILE.oni plays at ?speed=0 unless given)
   --queue N            frames buffered between capture and VO (default 4)
   --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or YAML file
   --seed S             RANSAC seed (and synthetic sources' seed)
@@ -113,6 +114,9 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (queue < 1) throw cli::UsageError("--queue = " + std::to_string(queue) + ": expected >= 1");
   ro.queue_capacity = static_cast<size_t>(queue);
   ro.realtime = a.flag("realtime") || cfg.realtime;
+  // A recording (.oni) follows the replay rule of every other source: every frame as fast as the
+  // VO goes, at the recorded rate only with --realtime (an explicit ?speed= in SPEC still wins).
+  so.playback_speed = ro.realtime ? 1.0 : 0.0;
   ro.max_frames = static_cast<uint64_t>(frames);
 
   // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.

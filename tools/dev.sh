@@ -15,7 +15,8 @@ jobs=${RGBDVO_JOBS:-$(nproc)}
 pkgs=(build-essential cmake pkg-config
       libeigen3-dev libopencv-dev libopencv-contrib-dev libyaml-cpp-dev catch2
       libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
-      python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux)
+      python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux
+      dpkg-dev file)  # dpkg-dev, file: `cpack -G DEB` (dpkg-shlibdeps) in the package test
 
 install_missing() {
   local missing=()

@@ -56,8 +56,11 @@ def main():
                     help="pose,odometry,tuning channel names")
     ap.add_argument("--count", type=int, default=0, help="stop after N odometry messages")
     ap.add_argument("--duration", type=float, default=0, help="stop after S seconds")
-    ap.add_argument("--types", default=os.environ.get("RGBDVO_LCM_PYTHON_DIR",
-                                                      os.path.join(HERE, "..", "build", "lcm_gen", "python")),
+    # The source tree's build folder, else an install's share/rgbdvo/python beside share/rgbdvo/tools.
+    default_types = os.path.join(HERE, "..", "build", "lcm_gen", "python")
+    if not os.path.isdir(default_types) and os.path.isdir(os.path.join(HERE, "..", "python", "rgbdvo")):
+        default_types = os.path.join(HERE, "..", "python")
+    ap.add_argument("--types", default=os.environ.get("RGBDVO_LCM_PYTHON_DIR", default_types),
                     help="folder holding the lcm-gen --python package rgbdvo/")
     ap.add_argument("--quiet", action="store_true", help="only the summary line")
     args = ap.parse_args()

@@ -1,6 +1,11 @@
 #!/usr/bin/env python3
-"""Draws an estimated trajectory against ground truth: top views x-y and x-z with the ATE error
-of each matched pose as a segment, the ATE over time, and the RPE over time. Writes a PNG.
+"""Draws an estimated trajectory against ground truth, what evo users look at: the top view x-y
+with the estimate coloured by its ATE [m], the side view x-z with each pose's ATE error as a
+segment, x/y/z [m] and roll/pitch/yaw [deg] over time against ground truth, the ATE over time
+and the RPE over time. Writes a PNG (and with --series the plotted time series as CSV).
+
+Angles: R_world_cam = Rz(yaw) Ry(pitch) Rx(roll) (ZYX Euler, as evo's rpy plot), in degrees,
+unwrapped over time; positions and angles are the aligned estimate's in the ground truth's world.
 
 Standalone:
     python3 tools/plot_trajectory.py GT.txt EST.txt -o OUT.png [--max-dt 0.02] [--delta-frames 1]
@@ -118,6 +123,24 @@ def rpe_frames(G, P, t, delta):
     return np.array(rows).reshape(-1, 3)
 
 
+def rpy_deg(R):
+    """ZYX Euler angles (roll, pitch, yaw) of R = Rz(yaw) Ry(pitch) Rx(roll), degrees."""
+    roll = np.arctan2(R[..., 2, 1], R[..., 2, 2])
+    pitch = np.arcsin(np.clip(-R[..., 2, 0], -1.0, 1.0))
+    yaw = np.arctan2(R[..., 1, 0], R[..., 0, 0])
+    return np.degrees(np.unwrap(np.stack([roll, pitch, yaw], axis=-1), axis=0))
+
+
+def write_series(path, t, gp, ep, g_rpy, e_rpy, ate):
+    cols = ["t_s", "gt_x_m", "gt_y_m", "gt_z_m", "est_x_m", "est_y_m", "est_z_m",
+            "gt_roll_deg", "gt_pitch_deg", "gt_yaw_deg", "est_roll_deg", "est_pitch_deg", "est_yaw_deg", "ate_m"]
+    a = np.column_stack([t, gp, ep, g_rpy, e_rpy, ate])
+    try:
+        np.savetxt(path, a, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
+    except OSError as e:
+        raise InputError(f"{path}: cannot write ({e.strerror})")
+
+
 def read_rpe(path):
     if not os.path.isfile(path):
         raise InputError(f"{path}: no such file")
@@ -142,6 +165,8 @@ def main(argv):
     ap.add_argument("--rpe", help="RPE rows 't_s trans_error_m rot_error_deg' to draw instead of computing them")
     ap.add_argument("--rpe-label", default=None, help="label of the RPE panel")
     ap.add_argument("--title", default=None, help="figure title")
+    ap.add_argument("--series", default=None,
+                    help="also write the plotted series as CSV: t_s, gt/est x y z [m], gt/est roll pitch yaw [deg], ate_m")
     args = ap.parse_args(argv)
     if args.delta_frames < 1:
         ap.error("--delta-frames must be >= 1")
@@ -181,21 +206,53 @@ def main(argv):
     import matplotlib.pyplot as plt
     from matplotlib.collections import LineCollection
 
+    g_rpy, e_rpy = rpy_deg(G[:, :3, :3]), rpy_deg(P[:, :3, :3])
+    if args.series:
+        write_series(args.series, t, gp, ep, g_rpy, e_rpy, ate)
+
     t0 = t[0]
-    fig, axs = plt.subplots(2, 2, figsize=(13, 10))
-    for ax, (i, j, name) in zip(axs[0], [(0, 1, "top view x-y"), (0, 2, "side view x-z")]):
-        segs = np.stack([gp[:, [i, j]], ep[:, [i, j]]], axis=1)
-        ax.add_collection(LineCollection(segs, colors="red", linewidths=0.6, alpha=0.6, label="ATE error"))
-        ax.plot(gp[:, i], gp[:, j], "-", color="black", lw=1.2, label="ground truth")
-        ax.plot(ep[:, i], ep[:, j], "-", color="tab:blue", lw=1.2, label="estimate (aligned)")
-        ax.plot(gp[0, i], gp[0, j], "o", color="black", ms=5)
-        ax.set_xlabel("xyz"[i] + " [m]")
-        ax.set_ylabel("xyz"[j] + " [m]")
-        ax.set_aspect("equal", adjustable="datalim")
-        ax.set_title(name)
+    fig, axs = plt.subplots(3, 2, figsize=(13, 14))
+    # Top view: the estimate coloured by its ATE, with a colour bar in metres.
+    ax = axs[0][0]
+    ax.plot(gp[:, 0], gp[:, 1], "-", color="black", lw=1.2, label="ground truth")
+    pts = ep[:, [0, 1]].reshape(-1, 1, 2)
+    segs = np.concatenate([pts[:-1], pts[1:]], axis=1)
+    lc = LineCollection(segs, cmap="jet", linewidths=2.0, label="estimate (aligned), colour = ATE")
+    lc.set_array(0.5 * (ate[:-1] + ate[1:]) if len(ate) > 1 else ate)
+    ax.add_collection(lc)
+    fig.colorbar(lc, ax=ax, label="ATE [m]")
+    ax.plot(gp[0, 0], gp[0, 1], "o", color="black", ms=5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.autoscale_view()
+    ax.set_title("top view x-y, estimate coloured by ATE")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    ax = axs[0][1]
+    segs = np.stack([gp[:, [0, 2]], ep[:, [0, 2]]], axis=1)
+    ax.add_collection(LineCollection(segs, colors="red", linewidths=0.6, alpha=0.6, label="ATE error"))
+    ax.plot(gp[:, 0], gp[:, 2], "-", color="black", lw=1.2, label="ground truth")
+    ax.plot(ep[:, 0], ep[:, 2], "-", color="tab:blue", lw=1.2, label="estimate (aligned)")
+    ax.plot(gp[0, 0], gp[0, 2], "o", color="black", ms=5)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("z [m]")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_title("side view x-z")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize=8)
+    # x/y/z and roll/pitch/yaw over time: ground truth solid, estimate dashed, one colour per axis.
+    for ax, (g, e, names, unit, what) in zip(axs[1], [(gp, ep, "xyz", "m", "position"),
+                                                    (g_rpy, e_rpy, ("roll", "pitch", "yaw"), "deg", "orientation (ZYX Euler)")]):
+        for k, (name, c) in enumerate(zip(names, ("tab:red", "tab:green", "tab:blue"))):
+            ax.plot(t - t0, g[:, k], "-", color=c, lw=1.2, label=f"{name} ground truth")
+            ax.plot(t - t0, e[:, k], "--", color=c, lw=1.0, label=f"{name} estimate")
+        ax.set_xlabel("time [s]")
+        ax.set_ylabel(f"{what} [{unit}]")
+        ax.set_title(f"{what} over time [{unit}]")
         ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize=8)
-    ax = axs[1][0]
+        ax.legend(loc="best", fontsize=7, ncol=3)
+    ax = axs[2][0]
     ax.plot(t - t0, ate, "-", color="red", lw=1)
     rmse = float(np.sqrt(np.mean(ate ** 2)))
     ax.axhline(rmse, color="gray", ls="--", lw=1, label=f"RMSE {rmse:.4f} m")
@@ -204,7 +261,7 @@ def main(argv):
     ax.set_title(f"ATE per pose ({len(ate)} matched)")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="best", fontsize=8)
-    ax = axs[1][1]
+    ax = axs[2][1]
     if len(rpe):
         ax.plot(rpe[:, 0] - t0, rpe[:, 1], "-", color="tab:blue", lw=1, label="translation [m]")
         ax.set_ylabel("RPE translation [m]", color="tab:blue")

@@ -6,8 +6,9 @@
 #      serving the synthetic bench's SCENARIO (e.g. textured; "" = the driver's own box room)
 #   2. rgbdvo_fake_tool oni-to-tum writes those frames as a TUM folder (+ camera.yaml with the
 #      source's intrinsics and depth_scale, + the device's ground truth)
-#   3. rgbdvo run on openni2:REC.oni?speed=0 and on tum:DIR (same camera), each trajectory
-#      scored by rgbdvo_fake_tool ate against the ground truth
+#   3. rgbdvo run on openni2:REC.oni (the README's command: no ?speed=, so every frame must be
+#      processed) and on tum:DIR (same camera), each trajectory scored by rgbdvo_fake_tool ate
+#      against the ground truth
 #
 # usage: check_ate_oni_vs_tum.sh BIN_DIR FAKE_ROOT [FRAMES] [WORK_DIR] [SCENARIO]
 # Exit 0 pass, 1 fail, 77 skipped (this build has no `rgbdvo run` or no tum: source yet).
@@ -53,7 +54,12 @@ run() {  # name source [extra args]
   "$bin/rgbdvo_fake_tool" ate "$work/tum/groundtruth.txt" "$work/$name.txt" | awk '{print $2}'
 }
 
-ate_oni=$(run oni "openni2:$work/rec.oni?speed=0")
+ate_oni=$(run oni "openni2:$work/rec.oni")
+n_oni=$(grep -vc '^#' "$work/oni.txt" || true)
+if [ "$n_oni" -ne "$frames" ]; then
+  echo "FAIL: rgbdvo run --source openni2:REC.oni wrote $n_oni poses for $frames recorded frames (frames dropped)"
+  exit 1
+fi
 ate_tum=$(run tum "tum:$work/tum" --camera "$work/tum/camera.yaml")
 echo "${scenario:-box room}, $frames frames: ATE openni2:REC.oni = $ate_oni m, tum:DIR = $ate_tum m (work dir $work)"
 awk -v a="$ate_oni" -v b="$ate_tum" 'BEGIN {
