@@ -223,6 +223,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "lcm.pose_channel") rc.pose_channel = v2.as<std::string>();
         else if (full == "lcm.odometry_channel") rc.odometry_channel = v2.as<std::string>();
         else if (full == "lcm.tuning_channel") rc.tuning_channel = v2.as<std::string>();
+        else if (full == "lcm.info_channel") rc.info_channel = v2.as<std::string>();
         else if (full == "online_tuner.enabled") rc.online_enabled = boolean();
         else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = static_cast<int>(num(1, 100000));
         else if (full == "online_tuner.window") rc.online_window = static_cast<int>(num(2, 1000));

@@ -52,6 +52,7 @@ struct RunConfig {
   std::string pose_channel = "RGBDVO_POSE";
   std::string odometry_channel = "RGBDVO_ODOMETRY";
   std::string tuning_channel = "RGBDVO_TUNING";
+  std::string info_channel = "RGBDVO_INFO";
   // on-line tuner (issue: on-line tuning); keys under `online_tuner:`
   bool online_enabled = false;
   int online_trigger_survivors = 50;   ///< trigger when fewer survive both RANSAC loops

@@ -16,6 +16,7 @@ lcm:
   pose_channel: RGBDVO_POSE
   odometry_channel: RGBDVO_ODOMETRY
   tuning_channel: RGBDVO_TUNING
+  info_channel: RGBDVO_INFO     # rgbdvo.info_t, once at the start: version, source, parameters, T_body_camera
 online_tuner:
   enabled: false
   trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops

@@ -1,5 +1,8 @@
 #include "lcm/bus.hpp"
 
+#include "rgbdvo/version.hpp"
+
+#include "rgbdvo/info_t.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
@@ -156,9 +159,11 @@ LcmBus::~LcmBus() = default;
 struct LcmPublisher::Impl {
   struct Item {
     bool is_frame = true;
+    bool is_info = false;  // with is_frame false: info_t, else tuning_event_t
     rgbdvo::pose_t pose{};
     rgbdvo::odometry_t odom{};
     rgbdvo::tuning_event_t tuning{};
+    rgbdvo::info_t info{};
   };
 
   std::shared_ptr<LcmBus> bus;
@@ -215,6 +220,8 @@ struct LcmPublisher::Impl {
       if (it.is_frame) {
         (l.publish(channels.pose, &it.pose) == 0 ? ok : err)++;
         (l.publish(channels.odometry, &it.odom) == 0 ? ok : err)++;
+      } else if (it.is_info) {
+        (l.publish(channels.info, &it.info) == 0 ? ok : err)++;
       } else {
         (l.publish(channels.tuning, &it.tuning) == 0 ? ok : err)++;
       }
@@ -237,7 +244,7 @@ LcmPublisher::LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, si
     throw std::invalid_argument("LcmPublisher: poll_ms = " + std::to_string(poll_ms) + ": must be in (0, 1000]");
   impl_->poll = std::chrono::microseconds(static_cast<int64_t>(poll_ms * 1000));
   if (!bus) throw std::invalid_argument("LcmPublisher: null bus");
-  if (channels.pose.empty() || channels.odometry.empty() || channels.tuning.empty())
+  if (channels.pose.empty() || channels.odometry.empty() || channels.tuning.empty() || channels.info.empty())
     throw std::invalid_argument("LcmPublisher: channel names must not be empty");
   impl_->bus = std::move(bus);
   impl_->channels = std::move(channels);
@@ -351,6 +358,24 @@ bool LcmPublisher::publishTuning(const TuningEvent& e) {
   t.fitness_after = e.fitness_after;
   t.params_version = e.params_version;
   t.message = e.message;
+  return impl_->push(std::move(it), 1);
+}
+
+bool LcmPublisher::publishInfo(const std::string& source, const std::string& params) {
+  Impl::Item it;
+  it.is_frame = false;
+  it.is_info = true;
+  rgbdvo::info_t& m = it.info;
+  m.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  m.version = kVersion;
+  m.source = source;
+  m.params = params;
+  const Eigen::Isometry3d& T = impl_->T_body_cam;
+  for (int i = 0; i < 3; ++i) m.body_camera_translation[i] = T.translation()[i];
+  quatWxyz(T.rotation(), m.body_camera_orientation);
+  m.frames = "pose_t: body (x forward, y left, z up) in the local frame (the body frame at the first frame), "
+             "vel in the local frame, rotation_rate in the body frame; odometry_t: the body's relative motion; "
+             "T_local_body = T_body_camera * T_world_cam * T_body_camera^-1";
   return impl_->push(std::move(it), 1);
 }
 

@@ -33,6 +33,7 @@ struct LcmChannels {
   std::string pose = "RGBDVO_POSE";
   std::string odometry = "RGBDVO_ODOMETRY";
   std::string tuning = "RGBDVO_TUNING";
+  std::string info = "RGBDVO_INFO";
 };
 
 /// An LCM URL that cannot be opened; the message names the URL and what is missing.
@@ -106,6 +107,9 @@ class LcmPublisher {
   bool publishFrame(const FrameResult& r, uint64_t dropped_frames, uint64_t skipped_frames);
   /// Queues a tuning_event_t. Returns false when the queue was full.
   bool publishTuning(const TuningEvent& e);
+  /// Queues an info_t (rgbdvo's version, `source`, `params` text, the body frame): call once
+  /// before the first frame, so that it heads an LCM log. Returns false when the queue was full.
+  bool publishInfo(const std::string& source, const std::string& params);
   /// Waits until everything queued has been handed to LCM, at most `timeout_s`. True if drained.
   bool flush(double timeout_s = 2.0);
   PublisherStats stats() const;

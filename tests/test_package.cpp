@@ -29,16 +29,21 @@ namespace fs = std::filesystem;
 
 namespace {
 
-// Runs a shell command; returns (exit code, stdout + stderr or only stdout).
-std::pair<int, std::string> run(const std::string& cmd, bool with_stderr = true) {
+// Runs a shell command as given; returns (exit code, its stdout).
+std::pair<int, std::string> runRaw(const std::string& cmd) {
   std::string out;
-  FILE* p = ::popen((cmd + (with_stderr ? " 2>&1" : " 2>/dev/null")).c_str(), "r");
+  FILE* p = ::popen(cmd.c_str(), "r");
   if (!p) return {-1, ""};
   std::array<char, 4096> buf;
   size_t n;
   while ((n = std::fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
   const int rc = ::pclose(p);
   return {WIFEXITED(rc) ? WEXITSTATUS(rc) : -1, out};
+}
+
+// Runs a shell command; returns (exit code, stdout + stderr or only stdout).
+std::pair<int, std::string> run(const std::string& cmd, bool with_stderr = true) {
+  return runRaw(cmd + (with_stderr ? " 2>&1" : " 2>/dev/null"));
 }
 
 std::string q(const std::string& s) { return "'" + s + "'"; }
@@ -100,6 +105,7 @@ TEST_CASE("config/rgbdvo.yaml states exactly RunConfig{}'s defaults, the ones rg
   CHECK(y.pose_channel == d.pose_channel);
   CHECK(y.odometry_channel == d.odometry_channel);
   CHECK(y.tuning_channel == d.tuning_channel);
+  CHECK(y.info_channel == d.info_channel);
   CHECK(y.online_enabled == d.online_enabled);
   CHECK(y.online_trigger_survivors == d.online_trigger_survivors);
   CHECK(y.online_window == d.online_window);
@@ -283,10 +289,10 @@ TEST_CASE("Progress shows frames done of the total and an ETA, --progress prints
   CHECK(ProgressSink::text(5, -1, 1.0) == "frame 5  5.0 fps");  // live: no total, no ETA
   const fs::path d = test::tempDir("progress");
   const std::string cmd = q(bin()) + " run --source synth:textured --frames 3 --trajectory " + q((d / "t.txt").string());
-  const auto [rc, err] = run(cmd + " --progress 2>&1 >/dev/null");
+  const auto [rc, err] = runRaw(cmd + " --progress 2>&1 >/dev/null");
   CHECK(rc == 0);
   CHECK_THAT(err, Catch::Contains("frame 1/3 (33 %)") && Catch::Contains("ETA "));
-  const auto [rc2, err2] = run(cmd + " 2>&1 >/dev/null");
+  const auto [rc2, err2] = runRaw(cmd + " 2>&1 >/dev/null");
   CHECK(rc2 == 0);
   CHECK_THAT(err2, !Catch::Contains("frame 1/3"));
 }
@@ -294,12 +300,12 @@ TEST_CASE("Progress shows frames done of the total and an ETA, --progress prints
 TEST_CASE("Log lines are timestamped and levelled, --log-level filters them, --log-file keeps them") {
   const fs::path d = test::tempDir("logs");
   const std::string cmd = q(bin()) + " run --source synth:textured --frames 2 --quiet --trajectory " + q((d / "t.txt").string());
-  const auto [rc, err] = run(cmd + " --log-file " + q((d / "run.log").string()) + " 2>&1 >/dev/null");
+  const auto [rc, err] = runRaw(cmd + " --log-file " + q((d / "run.log").string()) + " 2>&1 >/dev/null");
   REQUIRE(rc == 0);
   const std::regex line("[0-9]{4}-[0-9]{2}-[0-9]{2}T[0-9]{2}:[0-9]{2}:[0-9]{2}\\.[0-9]{3}Z info: rgbdvo " + std::string(kVersion) + " run: synth:textured");
   CHECK(std::regex_search(err, line));
   CHECK(std::regex_search(readFile(d / "run.log"), line));
-  const auto [rc2, err2] = run(cmd + " --log-level warning 2>&1 >/dev/null");
+  const auto [rc2, err2] = runRaw(cmd + " --log-level warning 2>&1 >/dev/null");
   CHECK(rc2 == 0);
   CHECK_THAT(err2, !Catch::Contains(" info: "));
   const auto [rc3, err3] = run(cmd + " --log-level loud");

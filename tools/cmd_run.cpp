@@ -142,7 +142,7 @@ static int runCommand(const std::vector<std::string>& argv) {
 #ifdef RGBDVO_HAVE_LCM
   std::shared_ptr<LcmPublisher> publisher;
   if (!lcm_url.empty()) {
-    LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel};
+    LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel, cfg.info_channel};
     publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
     publisher->setBodyFrame(cfg.T_body_camera);
   }
@@ -187,7 +187,12 @@ static int runCommand(const std::vector<std::string>& argv) {
     rt.addSink(std::make_shared<ParamsVersionSink>(params_log, [t](int v) { return t->paramsForVersion(v); }));
   }
 #ifdef RGBDVO_HAVE_LCM
-  if (publisher) rt.addSink(std::make_shared<LcmSink>(publisher));
+  if (publisher) {
+    std::string theta;
+    for (const auto& n : thetaNames()) theta += (theta.empty() ? "" : " ") + n + "=" + std::to_string(getParam(params, *findParam(n)));
+    publisher->publishInfo(rt.source().describe(), theta);
+    rt.addSink(std::make_shared<LcmSink>(publisher));
+  }
 #endif
   rt.addSink(collector);
   rt.addSink(std::make_shared<LogSink>(std::cerr));

@@ -30,10 +30,10 @@ target_link_libraries(two_frames PRIVATE rgbdvo::core opencv_imgcodecs)
 if(NOT RGBDVO_SOURCE AND rgbdvo_HAVE_LCM)
   find_program(LCM_GEN lcm-gen REQUIRED)
   set(gen ${CMAKE_CURRENT_BINARY_DIR}/lcmtypes)
-  add_custom_command(OUTPUT ${gen}/rgbdvo/pose_t.hpp ${gen}/rgbdvo/odometry_t.hpp
+  add_custom_command(OUTPUT ${gen}/rgbdvo/pose_t.hpp ${gen}/rgbdvo/odometry_t.hpp ${gen}/rgbdvo/info_t.hpp
     COMMAND ${LCM_GEN} --cpp --cpp-std=c++11 --cpp-hpath ${gen} ${rgbdvo_LCM_TYPES}
     DEPENDS ${rgbdvo_LCM_TYPES} VERBATIM)
-  add_executable(lcm_subscriber lcm_subscriber.cpp ${gen}/rgbdvo/pose_t.hpp ${gen}/rgbdvo/odometry_t.hpp)
+  add_executable(lcm_subscriber lcm_subscriber.cpp ${gen}/rgbdvo/pose_t.hpp ${gen}/rgbdvo/odometry_t.hpp ${gen}/rgbdvo/info_t.hpp)
   # Its own generated headers first (not the installed copies), and LCM itself through pkg-config.
   target_include_directories(lcm_subscriber BEFORE PRIVATE ${gen})
   find_package(PkgConfig REQUIRED)

@@ -44,7 +44,7 @@ install)
   # The installed executable: its config dir, an LCM log, and the lcm-gen subscriber on that log.
   "$P/bin/rgbdvo" run --config "$P/share/rgbdvo/config/rgbdvo.yaml" --frames 8 --trajectory "$tmp/t.txt" \
     --lcm "file://$tmp/run.lcmlog?mode=w" --log-level warn >"$tmp/run.log" 2>&1 || { cat "$tmp/run.log"; fail "installed rgbdvo run"; }
-  "$tmp/ds/lcm_subscriber" "$tmp/run.lcmlog" "$tmp/t.txt" || fail "lcm_subscriber on the installed rgbdvo's log"
+  "$tmp/ds/lcm_subscriber" "$tmp/run.lcmlog" "$tmp/t.txt" "$version" || fail "lcm_subscriber on the installed rgbdvo's log"
 
   # pkg-config: compile and link a program with nothing but its flags.
   export PKG_CONFIG_PATH="$P/lib/pkgconfig"

@@ -4,7 +4,9 @@
 // the same run: the trajectory is the camera optical frame (z forward, y down) in the first
 // camera's frame; pose_t must be the body (x forward, y left, z up) in a z-up world, i.e.
 // T_world_body = R * T_world_cam * R^T with R the optical-to-body rotation (the default
-// T_body_camera). Exit 0 when every pose matches and the counts agree.
+// T_body_camera). The log must start with one rgbdvo.info_t naming VERSION. Exit 0 when every
+// pose matches and the counts agree.
+#include "rgbdvo/info_t.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 
@@ -20,10 +22,17 @@
 #include <string>
 
 struct Counts {
-  int n_pose = 0, n_odometry = 0, unmatched = 0;
+  int n_pose = 0, n_odometry = 0, n_info = 0, unmatched = 0;
+  bool info_first = false;
+  std::string version, body_frames;
   double max_pos_err = 0, max_rot_err_deg = 0;
   std::map<int64_t, Eigen::Isometry3d> traj;  // utime -> T_world_cam
   Eigen::Matrix3d R_body_cam;
+  void onInfo(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::info_t* m) {
+    if (n_info++ == 0) info_first = n_pose == 0 && n_odometry == 0;
+    version = m->version;
+    body_frames = m->frames;
+  }
   void onPose(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::pose_t* m) {
     ++n_pose;
     auto it = traj.find(m->utime);
@@ -44,8 +53,8 @@ struct Counts {
 };
 
 int main(int argc, char** argv) {
-  if (argc != 3) {
-    std::fprintf(stderr, "usage: lcm_subscriber LOG.lcmlog TRAJECTORY.txt\n");
+  if (argc != 4) {
+    std::fprintf(stderr, "usage: lcm_subscriber LOG.lcmlog TRAJECTORY.txt VERSION\n");
     return 2;
   }
   Counts c;
@@ -70,12 +79,14 @@ int main(int argc, char** argv) {
   }
   lc.subscribe("RGBDVO_POSE", &Counts::onPose, &c);
   lc.subscribe("RGBDVO_ODOMETRY", &Counts::onOdometry, &c);
+  lc.subscribe("RGBDVO_INFO", &Counts::onInfo, &c);
   while (lc.handle() == 0) {
   }
-  std::printf("lcm_subscriber: %d pose_t, %d odometry_t, %zu trajectory lines; %d poses without a trajectory line; "
-              "body pose vs R*T_world_cam*R^T: max %.2g m, %.2g deg\n",
-              c.n_pose, c.n_odometry, c.traj.size(), c.unmatched, c.max_pos_err, c.max_rot_err_deg);
-  const bool ok = c.n_pose > 0 && c.n_pose == c.n_odometry && c.n_pose == static_cast<int>(c.traj.size()) &&
+  std::printf("lcm_subscriber: info_t %s (rgbdvo %s), %d pose_t, %d odometry_t, %zu trajectory lines; %d poses "
+              "without a trajectory line; body pose vs R*T_world_cam*R^T: max %.2g m, %.2g deg\n",
+              c.info_first ? "first" : "NOT first", c.version.c_str(), c.n_pose, c.n_odometry, c.traj.size(),
+              c.unmatched, c.max_pos_err, c.max_rot_err_deg);
+  const bool ok = c.n_info == 1 && c.info_first && c.version == argv[3] && c.n_pose > 0 && c.n_pose == c.n_odometry && c.n_pose == static_cast<int>(c.traj.size()) &&
                   c.unmatched == 0 && c.max_pos_err < 1e-5 && c.max_rot_err_deg < 1e-3;
   return ok ? 0 : 1;
 }
