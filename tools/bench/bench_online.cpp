@@ -24,6 +24,7 @@
 //       [--scenarios tum_fr1_rpy,tum_fr1_rpy-dark,tum_fr1_xyz] [--params op2] [--threads 1]
 //       [--budget-ms 1000] [--knob none|sublevels|diffusivity|octaves] [--cv-threads N]
 //       [--fitness self|rpe] [--trigger 50] [--cooldown-s 2] [--nice 5]
+#include "config/config.hpp"
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
 #include "core/trajectory.hpp"
@@ -174,7 +175,7 @@ struct Settings {
   std::string data;
   int reps = 3;
   VoParams params;
-  std::string params_name = "op2";
+  std::string params_name = kDefaultParams;
   OnlineTunerOptions online;
   int cv_threads = -1;
   bool verbose = false;
@@ -775,7 +776,7 @@ int main(int argc, char** argv) {
     Settings st;
     st.data = a.get("data", std::getenv("RGBDVO_DATA") ? std::getenv("RGBDVO_DATA") : "../shared/data");
     st.reps = static_cast<int>(a.getInt("reps", 3));
-    st.params_name = a.get("params", "op2");
+    st.params_name = a.get("params", kDefaultParams);
     st.params = namedParams(st.params_name);
     st.online.threads = static_cast<int>(a.getInt("threads", 1));
     st.online.budget_ms = a.getDouble("budget-ms", 1000);

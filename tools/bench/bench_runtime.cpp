@@ -175,10 +175,10 @@ int main(int argc, char** argv) {
     const int reps = static_cast<int>(a.getInt("reps", 3));
     const int frames = static_cast<int>(a.getInt("frames", 0));
     const std::string url = a.get("lcm", "memq://");
-    const VoParams params = resolveParams(a.get("params", "op2"));
+    const VoParams params = resolveParams(a.get("params", kDefaultParams));
     const fs::path tmp = fs::temp_directory_path() / ("bench_runtime_" + std::to_string(::getpid()));
     fs::create_directories(tmp);
-    std::cout << "bench_runtime: LCM " << url << ", params " << a.get("params", "op2") << ", " << reps
+    std::cout << "bench_runtime: LCM " << url << ", params " << a.get("params", kDefaultParams) << ", " << reps
               << " repetitions of off/on, alternating; figures: median [min..max] over repetitions\n";
     for (const std::string name : {"tum_fr1_xyz", "tum_fr1_rpy"}) {
       const fs::path dir = fs::path(data) / name;

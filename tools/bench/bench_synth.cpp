@@ -159,7 +159,7 @@ int runVo(const cli::Args& a) {
   synth::SequenceOptions o;
   o.frames = static_cast<int>(a.getInt("frames", 0));
   o.seed = static_cast<uint64_t>(a.getInt("seed", 0));
-  const std::string pname = a.get("params", "op2");
+  const std::string pname = a.get("params", kDefaultParams);
   const VoParams params = resolveParams(pname);
   const int trigger = static_cast<int>(a.getInt("trigger", 50));
   synth::Sequence seq(scenario, o);
