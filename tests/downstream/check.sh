@@ -62,7 +62,8 @@ int main() {
 CPP
   # shellcheck disable=SC2046
   g++ -O1 -o "$tmp/pc" "$tmp/pc.cpp" $(pkg-config --cflags --libs rgbdvo) || fail "compile with pkg-config --cflags --libs rgbdvo"
-  "$tmp/pc" | grep -q "rgbdvo $version" || fail "pkg-config program"
+  # pkg-config gives no RPATH: a shared-library build's program finds them through LD_LIBRARY_PATH.
+  LD_LIBRARY_PATH="$P/lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$tmp/pc" | grep -q "rgbdvo $version" || fail "pkg-config program"
   ;;
 subdir)
   frames "$build/bin/rgbdvo"
