@@ -57,7 +57,7 @@ static int demoCommand(const std::vector<std::string>& argv) {
   rt.addSink(collector);
   rt.addSink(std::make_shared<LogSink>(std::cerr));
   if (a.has("trajectory")) rt.addSink(std::make_shared<TrajectorySink>(a.get("trajectory")));
-  if (cli::stderrIsTty()) rt.addSink(std::make_shared<ProgressSink>(std::cerr));
+  if (cli::stderrIsTty()) rt.addSink(std::make_shared<ProgressSink>(std::cerr, frames));
 
 #ifdef RGBDVO_HAVE_LCM
   const std::string url = "memq://";
