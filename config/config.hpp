@@ -8,6 +8,8 @@
 #include "core/camera.hpp"
 #include "core/params.hpp"
 
+#include "lcm/body_frame.hpp"
+
 #include <stdexcept>
 #include <string>
 
@@ -28,12 +30,20 @@ VoParams resolveParams(const std::string& name_or_file, const VoParams& base = V
 /// distortion: [k1, k2, p1, p2, k3] (or the same under a `camera:` key). Throws ConfigError.
 CameraIntrinsics loadCameraFile(const std::string& path);
 
+/// The parameter set of `rgbdvo run` and `rgbdvo demo` when none is given (RunConfig::params'
+/// default). config/rgbdvo.yaml states every default too; a test checks that it loads to
+/// RunConfig{}.
+inline constexpr const char* kDefaultParams = "keyframe";
+
 /// Settings of `rgbdvo run` from a YAML config (see config/rgbdvo.yaml for every key).
 struct RunConfig {
   std::string source;            ///< "tum:DIR", "synth:NAME", "openni2:..." ("" = from CLI)
   bool has_camera = false;       ///< camera given in the file (else the source's own)
   CameraIntrinsics camera;
-  VoParams params;               ///< `params:` section, or `params: op2` / a file path
+  VoParams params = resolveParams(kDefaultParams);  ///< `params:` section, or `params: op2` / a file path
+  /// `T_body_camera:` (translation + rpy_deg or quaternion_wxyz): the camera-to-body extrinsic
+  /// applied to the LCM poses (lcm/body_frame.hpp, header-only: no LCM needed here).
+  Eigen::Isometry3d T_body_camera = opticalToBody();
   // runtime
   int queue_capacity = 4;        ///< frames buffered between capture and VO; full: drop the oldest
   bool realtime = false;         ///< pace replay at the recorded rate
@@ -42,6 +52,7 @@ struct RunConfig {
   std::string pose_channel = "RGBDVO_POSE";
   std::string odometry_channel = "RGBDVO_ODOMETRY";
   std::string tuning_channel = "RGBDVO_TUNING";
+  std::string info_channel = "RGBDVO_INFO";
   // on-line tuner (issue: on-line tuning); keys under `online_tuner:`
   bool online_enabled = false;
   int online_trigger_survivors = 50;   ///< trigger when fewer survive both RANSAC loops
@@ -68,7 +79,8 @@ struct RunConfig {
 /// Throws ConfigError. Relative paths inside the file resolve against the file's folder.
 RunConfig loadRunConfig(const std::string& path);
 
-/// Directory of the shipped config files (config/ in the source tree).
+/// Directory of the shipped config files: $RGBDVO_CONFIG_DIR, else an install's
+/// <exe>/../share/rgbdvo/config, else config/ in the source tree this was built from.
 std::string configDir();
 
 }  // namespace rgbdvo

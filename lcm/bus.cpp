@@ -1,5 +1,8 @@
 #include "lcm/bus.hpp"
 
+#include "rgbdvo/version.hpp"
+
+#include "rgbdvo/info_t.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
@@ -156,9 +159,11 @@ LcmBus::~LcmBus() = default;
 struct LcmPublisher::Impl {
   struct Item {
     bool is_frame = true;
+    bool is_info = false;  // with is_frame false: info_t, else tuning_event_t
     rgbdvo::pose_t pose{};
     rgbdvo::odometry_t odom{};
     rgbdvo::tuning_event_t tuning{};
+    rgbdvo::info_t info{};
   };
 
   std::shared_ptr<LcmBus> bus;
@@ -177,7 +182,8 @@ struct LcmPublisher::Impl {
   // Finite-difference state for pose_t.vel / rotation_rate (caller thread only).
   bool have_prev = false;
   int64_t prev_utime = 0;
-  Eigen::Isometry3d prev_T_world_cam = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d prev_T_local_body = Eigen::Isometry3d::Identity();
+  Eigen::Isometry3d T_body_cam = opticalToBody();
   std::thread thread;
 
   bool push(Item&& it, size_t n_messages) {
@@ -214,6 +220,8 @@ struct LcmPublisher::Impl {
       if (it.is_frame) {
         (l.publish(channels.pose, &it.pose) == 0 ? ok : err)++;
         (l.publish(channels.odometry, &it.odom) == 0 ? ok : err)++;
+      } else if (it.is_info) {
+        (l.publish(channels.info, &it.info) == 0 ? ok : err)++;
       } else {
         (l.publish(channels.tuning, &it.tuning) == 0 ? ok : err)++;
       }
@@ -236,7 +244,7 @@ LcmPublisher::LcmPublisher(std::shared_ptr<LcmBus> bus, LcmChannels channels, si
     throw std::invalid_argument("LcmPublisher: poll_ms = " + std::to_string(poll_ms) + ": must be in (0, 1000]");
   impl_->poll = std::chrono::microseconds(static_cast<int64_t>(poll_ms * 1000));
   if (!bus) throw std::invalid_argument("LcmPublisher: null bus");
-  if (channels.pose.empty() || channels.odometry.empty() || channels.tuning.empty())
+  if (channels.pose.empty() || channels.odometry.empty() || channels.tuning.empty() || channels.info.empty())
     throw std::invalid_argument("LcmPublisher: channel names must not be empty");
   impl_->bus = std::move(bus);
   impl_->channels = std::move(channels);
@@ -255,6 +263,8 @@ LcmPublisher::~LcmPublisher() {
 }
 
 const LcmChannels& LcmPublisher::channels() const { return impl_->channels; }
+void LcmPublisher::setBodyFrame(const Eigen::Isometry3d& T_body_camera) { impl_->T_body_cam = T_body_camera; }
+const Eigen::Isometry3d& LcmPublisher::bodyFrame() const { return impl_->T_body_cam; }
 const std::shared_ptr<LcmBus>& LcmPublisher::bus() const { return impl_->bus; }
 
 bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, uint64_t skipped_frames) {
@@ -269,15 +279,17 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   Impl::Item it;
   it.is_frame = true;
 
+  // bot_core.pose_t: the body in the local frame; vel in the local frame, rotation_rate in the
+  // body frame (both by finite difference against the previous published pose).
   rgbdvo::pose_t& p = it.pose;
-  const Eigen::Isometry3d& T = r.T_world_cur;
+  const Eigen::Isometry3d T = bodyPose(m.T_body_cam, r.T_world_cur);
   p.utime = r.utime;
   for (int i = 0; i < 3; ++i) p.pos[i] = T.translation()[i];
   quatWxyz(T.rotation(), p.orientation);
   const double dt_s = m.have_prev ? 1e-6 * static_cast<double>(r.utime - m.prev_utime) : 0.0;
   if (dt_s > 0) {
-    const Eigen::Vector3d v = (T.translation() - m.prev_T_world_cam.translation()) / dt_s;
-    const Eigen::AngleAxisd aa(m.prev_T_world_cam.rotation().transpose() * T.rotation());
+    const Eigen::Vector3d v = (T.translation() - m.prev_T_local_body.translation()) / dt_s;
+    const Eigen::AngleAxisd aa(m.prev_T_local_body.rotation().transpose() * T.rotation());
     const Eigen::Vector3d w = aa.axis() * aa.angle() / dt_s;
     for (int i = 0; i < 3; ++i) {
       p.vel[i] = v[i];
@@ -286,7 +298,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   }
   m.have_prev = true;
   m.prev_utime = r.utime;
-  m.prev_T_world_cam = T;
+  m.prev_T_local_body = T;
 
   rgbdvo::odometry_t& o = it.odom;
   o.utime = r.utime;
@@ -295,8 +307,9 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   o.status = static_cast<int8_t>(r.status);
   o.reference_reset = r.reference_reset;
   o.is_keyframe = r.is_keyframe;
-  for (int i = 0; i < 3; ++i) o.translation[i] = r.T_ref_cur.translation()[i];
-  quatWxyz(r.T_ref_cur.rotation(), o.orientation);
+  const Eigen::Isometry3d T_ref_cur = bodyPose(m.T_body_cam, r.T_ref_cur);
+  for (int i = 0; i < 3; ++i) o.translation[i] = T_ref_cur.translation()[i];
+  quatWxyz(T_ref_cur.rotation(), o.orientation);
   o.n_detected = r.n_detected;
   o.n_with_depth = r.n_with_depth;
   o.n_matched = r.n_matched;
@@ -345,6 +358,24 @@ bool LcmPublisher::publishTuning(const TuningEvent& e) {
   t.fitness_after = e.fitness_after;
   t.params_version = e.params_version;
   t.message = e.message;
+  return impl_->push(std::move(it), 1);
+}
+
+bool LcmPublisher::publishInfo(const std::string& source, const std::string& params) {
+  Impl::Item it;
+  it.is_frame = false;
+  it.is_info = true;
+  rgbdvo::info_t& m = it.info;
+  m.utime = std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+  m.version = kVersion;
+  m.source = source;
+  m.params = params;
+  const Eigen::Isometry3d& T = impl_->T_body_cam;
+  for (int i = 0; i < 3; ++i) m.body_camera_translation[i] = T.translation()[i];
+  quatWxyz(T.rotation(), m.body_camera_orientation);
+  m.frames = "pose_t: body (x forward, y left, z up) in the local frame (the body frame at the first frame), "
+             "vel in the local frame, rotation_rate in the body frame; odometry_t: the body's relative motion; "
+             "T_local_body = T_body_camera * T_world_cam * T_body_camera^-1";
   return impl_->push(std::move(it), 1);
 }
 

@@ -12,6 +12,7 @@
 #pragma once
 
 #include "core/odometry.hpp"
+#include "lcm/body_frame.hpp"
 #include "tuner/tuning_event.hpp"
 
 #include <array>
@@ -32,6 +33,7 @@ struct LcmChannels {
   std::string pose = "RGBDVO_POSE";
   std::string odometry = "RGBDVO_ODOMETRY";
   std::string tuning = "RGBDVO_TUNING";
+  std::string info = "RGBDVO_INFO";
 };
 
 /// An LCM URL that cannot be opened; the message names the URL and what is missing.
@@ -93,11 +95,21 @@ class LcmPublisher {
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;
 
+  /// The camera-to-body extrinsic applied to every published pose (lcm/body_frame.hpp); default
+  /// opticalToBody(). pose_t then carries T_local_body (x forward, z up), its vel in the local
+  /// frame and its rotation_rate in the body frame (bot_core's conventions); odometry_t's
+  /// T_ref_cur becomes the body's relative motion. Call before the first publishFrame.
+  void setBodyFrame(const Eigen::Isometry3d& T_body_camera);
+  const Eigen::Isometry3d& bodyFrame() const;
+
   /// Queues the frame's pose_t and odometry_t. `dropped_frames` / `skipped_frames` are the
   /// runtime's running totals. Returns false when the queue was full (both dropped, counted).
   bool publishFrame(const FrameResult& r, uint64_t dropped_frames, uint64_t skipped_frames);
   /// Queues a tuning_event_t. Returns false when the queue was full.
   bool publishTuning(const TuningEvent& e);
+  /// Queues an info_t (rgbdvo's version, `source`, `params` text, the body frame): call once
+  /// before the first frame, so that it heads an LCM log. Returns false when the queue was full.
+  bool publishInfo(const std::string& source, const std::string& params);
   /// Waits until everything queued has been handed to LCM, at most `timeout_s`. True if drained.
   bool flush(double timeout_s = 2.0);
   PublisherStats stats() const;
