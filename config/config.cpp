@@ -2,8 +2,19 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "core/text.hpp"
+
+#include <cctype>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
 #include <sstream>
+#include <type_traits>
+#include <variant>
 
 namespace rgbdvo {
 
@@ -13,22 +24,104 @@ std::string where(const std::string& path, const YAML::Node& n) {
   return path + ":" + std::to_string(n.Mark().line + 1);
 }
 
-YAML::Node loadFile(const std::string& path) {
-  if (!std::filesystem::exists(path)) throw ConfigError(path + ": no such file");
-  try {
-    return YAML::LoadFile(path);
-  } catch (const YAML::Exception& e) {
-    throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + e.msg);
+// A scalar as it appears in the file, quoted and escaped for a message.
+std::string shown(const std::string& s) { return "'" + escapeForMessage(s, 80) + "'"; }
+
+// The key of a map entry as a string; a key that is itself a list or map is refused.
+std::string keyOf(const std::string& path, const YAML::Node& k) {
+  if (!k.IsScalar()) throw ConfigError(where(path, k) + ": expected a plain key (a name), not a list or map");
+  return k.Scalar();
+}
+
+// yaml-cpp keeps every entry of a map whose key repeats, and lookups see only the first: refuse
+// duplicates anywhere in the document, so that no setting is silently ignored.
+void refuseDuplicateKeys(const std::string& path, const YAML::Node& n, int depth = 0) {
+  if (depth > 64) throw ConfigError(where(path, n) + ": nested more than 64 levels deep");
+  if (n.IsMap()) {
+    std::map<std::string, int> seen;
+    for (const auto& kv : n) {
+      if (kv.first.IsScalar()) {
+        const auto [it, fresh] = seen.emplace(kv.first.Scalar(), kv.first.Mark().line + 1);
+        if (!fresh)
+          throw ConfigError(where(path, kv.first) + ": duplicate key " + shown(kv.first.Scalar()) + " (first at line " +
+                            std::to_string(it->second) + "), expected each key once");
+      }
+      refuseDuplicateKeys(path, kv.second, depth + 1);
+    }
+  } else if (n.IsSequence()) {
+    for (const auto& e : n) refuseDuplicateKeys(path, e, depth + 1);
   }
+}
+
+YAML::Node loadFile(const std::string& path) {
+  if (const std::string why = regularFileProblem(path); !why.empty()) throw ConfigError(path + ": " + why);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw ConfigError(path + ": cannot open for reading: " + std::strerror(errno));
+  std::string text;
+  char buf[65536];
+  while (in.read(buf, sizeof buf) || in.gcount() > 0) {
+    text.append(buf, static_cast<size_t>(in.gcount()));
+    if (text.size() > kMaxYamlFileBytes)
+      throw ConfigError(path + ": larger than " + std::to_string(kMaxYamlFileBytes / (1024 * 1024)) +
+                        " MiB, expected a YAML settings file");
+  }
+  if (in.bad()) throw ConfigError(path + ": read error");
+  if (text.find('\0') != std::string::npos) throw ConfigError(path + ": contains NUL bytes, expected a YAML text file");
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + escapeForMessage(e.msg, 160));
+  }
+  refuseDuplicateKeys(path, root);
+  return root;
+}
+
+std::string asString(const std::string& path, const std::string& key, const YAML::Node& v) {
+  if (!v.IsScalar()) throw ConfigError(where(path, v) + ": " + key + ": expected a string, not a list or map");
+  return v.Scalar();
 }
 
 double asNumber(const std::string& path, const std::string& key, const YAML::Node& v) {
   if (!v.IsScalar()) throw ConfigError(where(path, v) + ": " + key + ": expected a number");
   const std::string s = v.Scalar();
   char* end = nullptr;
+  errno = 0;
   const double d = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0') throw ConfigError(where(path, v) + ": " + key + " = '" + s + "': expected a number");
+  if (s.empty() || *end != '\0' || !std::isfinite(d) || errno == ERANGE)
+    throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": expected a finite number");
   return d;
+}
+
+// A decimal integer (optional sign, digits only: no fraction, exponent or hex), range-checked as
+// written, before any conversion.
+long long asInteger(const std::string& path, const std::string& key, const YAML::Node& v, long long lo, long long hi) {
+  if (!v.IsScalar()) throw ConfigError(where(path, v) + ": " + key + ": expected an integer");
+  const std::string s = v.Scalar();
+  bool ok = !s.empty();
+  for (size_t i = 0; i < s.size() && ok; ++i) ok = std::isdigit(static_cast<unsigned char>(s[i])) || (i == 0 && (s[i] == '-' || s[i] == '+') && s.size() > 1);
+  if (!ok) throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": expected an integer");
+  char* end = nullptr;
+  errno = 0;
+  const long long n = std::strtoll(s.c_str(), &end, 10);
+  if (errno == ERANGE || n < lo || n > hi)
+    throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": must be an integer in [" + std::to_string(lo) + ", " +
+                      std::to_string(hi) + "]");
+  return n;
+}
+
+uint64_t asUnsigned64(const std::string& path, const std::string& key, const YAML::Node& v, double hi) {
+  if (!v.IsScalar()) throw ConfigError(where(path, v) + ": " + key + ": expected an integer");
+  const std::string s = v.Scalar();
+  bool ok = !s.empty();
+  for (char c : s) ok = ok && std::isdigit(static_cast<unsigned char>(c));
+  char* end = nullptr;
+  errno = 0;
+  const unsigned long long n = ok ? std::strtoull(s.c_str(), &end, 10) : 0;
+  const uint64_t top = hi >= 18446744073709551615.0 ? std::numeric_limits<uint64_t>::max() : static_cast<uint64_t>(hi);
+  if (!ok || errno == ERANGE || n > top)
+    throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": must be an integer in [0, " + std::to_string(top) + "]");
+  return static_cast<uint64_t>(n);
 }
 
 std::string knownParams() {
@@ -40,16 +133,30 @@ std::string knownParams() {
 VoParams paramsFromNode(const std::string& path, const YAML::Node& map, VoParams p) {
   if (!map.IsMap()) throw ConfigError(where(path, map) + ": expected a map of parameter: value");
   for (const auto& kv : map) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyOf(path, kv.first);
     const ParamSpec* s = findParam(key);
-    if (!s) throw ConfigError(where(path, kv.first) + ": unknown key '" + key + "' (known: " + knownParams() + ")");
-    const double v = asNumber(path, key, kv.second);
-    if (!(v >= s->lo && v <= s->hi)) {
-      std::ostringstream os;
-      os << where(path, kv.second) << ": " << key << " = " << v << ": must be in [" << s->lo << ", " << s->hi << "]";
-      throw ConfigError(os.str());
-    }
-    setParam(p, *s, v);
+    if (!s) throw ConfigError(where(path, kv.first) + ": unknown key " + shown(key) + " (known: " + knownParams() + ")");
+    // Integer fields take integers only, range-checked before conversion (no rounding of 4.6,
+    // no truncation of 1.9, no 1e19 collapsing into another seed).
+    std::visit(
+        [&](auto m) {
+          using T = std::remove_reference_t<decltype(p.*m)>;
+          if constexpr (std::is_same_v<T, uint64_t>) {
+            p.*m = asUnsigned64(path, key, kv.second, s->hi);
+          } else if constexpr (std::is_integral_v<T>) {
+            p.*m = static_cast<T>(asInteger(path, key, kv.second, static_cast<long long>(std::ceil(s->lo)),
+                                            static_cast<long long>(std::floor(s->hi))));
+          } else {
+            const double v = asNumber(path, key, kv.second);
+            if (!(v >= s->lo && v <= s->hi)) {
+              std::ostringstream os;
+              os << where(path, kv.second) << ": " << key << " = " << v << ": must be in [" << s->lo << ", " << s->hi << "]";
+              throw ConfigError(os.str());
+            }
+            p.*m = v;
+          }
+        },
+        s->field);
   }
   if (std::string err = validate(p); !err.empty()) throw ConfigError(path + ": " + err);
   return p;
@@ -60,13 +167,13 @@ CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
   CameraIntrinsics c;
   if (m["preset"]) {
     try {
-      c = CameraIntrinsics::preset(m["preset"].as<std::string>());
+      c = CameraIntrinsics::preset(asString(path, "camera.preset", m["preset"]));
     } catch (const std::invalid_argument& e) {
       throw ConfigError(where(path, m["preset"]) + ": " + e.what());
     }
   }
   for (const auto& kv : m) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyOf(path, kv.first);
     if (key == "preset") continue;
     if (key == "distortion") {
       if (!kv.second.IsSequence() || kv.second.size() != 5)
@@ -74,15 +181,14 @@ CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
       for (int i = 0; i < 5; ++i) c.distortion[i] = asNumber(path, "distortion", kv.second[i]);
       continue;
     }
-    const double v = asNumber(path, key, kv.second);
-    if (key == "fx") c.fx = v;
-    else if (key == "fy") c.fy = v;
-    else if (key == "cx") c.cx = v;
-    else if (key == "cy") c.cy = v;
-    else if (key == "width") c.width = static_cast<int>(v);
-    else if (key == "height") c.height = static_cast<int>(v);
-    else if (key == "depth_scale") c.depth_scale = v;
-    else throw ConfigError(where(path, kv.first) + ": unknown camera key '" + key + "' (known: preset, fx, fy, cx, cy, width, height, depth_scale, distortion)");
+    if (key == "width") c.width = static_cast<int>(asInteger(path, "camera.width", kv.second, 1, kMaxImageSide));
+    else if (key == "height") c.height = static_cast<int>(asInteger(path, "camera.height", kv.second, 1, kMaxImageSide));
+    else if (key == "fx") c.fx = asNumber(path, "camera.fx", kv.second);
+    else if (key == "fy") c.fy = asNumber(path, "camera.fy", kv.second);
+    else if (key == "cx") c.cx = asNumber(path, "camera.cx", kv.second);
+    else if (key == "cy") c.cy = asNumber(path, "camera.cy", kv.second);
+    else if (key == "depth_scale") c.depth_scale = asNumber(path, "camera.depth_scale", kv.second);
+    else throw ConfigError(where(path, kv.first) + ": unknown camera key " + shown(key) + " (known: preset, fx, fy, cx, cy, width, height, depth_scale, distortion)");
   }
   if (std::string err = c.validate(); !err.empty()) throw ConfigError(path + ": " + err);
   return c;
@@ -103,8 +209,8 @@ VoParams resolveParams(const std::string& s, const VoParams& base) {
     for (const auto& n : thetaNames()) setParam(p, *findParam(n), getParam(named, *findParam(n)));
     return p;
   }
-  if (!std::filesystem::exists(s))
-    throw ConfigError("parameters '" + s + "': expected manual, op1, op2 or an existing YAML file");
+  if (const std::string why = regularFileProblem(s); !why.empty())
+    throw ConfigError("parameters " + shown(s) + ": expected manual, op1, op2 or a YAML file (" + why + ")");
   return loadParamsFile(s, base);
 }
 
@@ -120,15 +226,15 @@ RunConfig loadRunConfig(const std::string& path) {
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   RunConfig rc;
   for (const auto& kv : root) {
-    const std::string key = kv.first.as<std::string>();
+    const std::string key = keyOf(path, kv.first);
     const YAML::Node& v = kv.second;
     if (key == "source") {
-      rc.source = v.as<std::string>();
+      rc.source = asString(path, "source", v);
     } else if (key == "camera") {
       rc.has_camera = true;
       if (v.IsScalar()) {
         try {
-          rc.camera = CameraIntrinsics::preset(v.as<std::string>());
+          rc.camera = CameraIntrinsics::preset(asString(path, "camera", v));
         } catch (const std::invalid_argument& e) {
           throw ConfigError(where(path, v) + ": " + e.what());
         }
@@ -137,7 +243,7 @@ RunConfig loadRunConfig(const std::string& path) {
       }
     } else if (key == "params") {
       if (v.IsScalar()) {
-        std::string s = v.as<std::string>();
+        std::string s = asString(path, "params", v);
         if (s != "manual" && s != "op1" && s != "op2" && std::filesystem::path(s).is_relative()) s = (dir / s).string();
         try {
           rc.params = resolveParams(s, rc.params);
@@ -150,7 +256,7 @@ RunConfig loadRunConfig(const std::string& path) {
     } else if (key == "runtime" || key == "lcm" || key == "online_tuner") {
       if (!v.IsMap()) throw ConfigError(where(path, v) + ": " + key + ": expected a map");
       for (const auto& kv2 : v) {
-        const std::string k2 = kv2.first.as<std::string>();
+        const std::string k2 = keyOf(path, kv2.first);
         const YAML::Node& v2 = kv2.second;
         auto num = [&](double lo, double hi) {
           const double d = asNumber(path, key + "." + k2, v2);
@@ -161,6 +267,10 @@ RunConfig loadRunConfig(const std::string& path) {
           }
           return d;
         };
+        auto integer = [&](long long lo, long long hi) {
+          return static_cast<int>(asInteger(path, key + "." + k2, v2, lo, hi));
+        };
+        auto text = [&]() { return asString(path, key + "." + k2, v2); };
         auto boolean = [&]() {
           try {
             return v2.as<bool>();
@@ -169,34 +279,34 @@ RunConfig loadRunConfig(const std::string& path) {
           }
         };
         const std::string full = key + "." + k2;
-        if (full == "runtime.queue_capacity") rc.queue_capacity = static_cast<int>(num(1, 1000));
+        if (full == "runtime.queue_capacity") rc.queue_capacity = integer(1, 1000);
         else if (full == "runtime.realtime") rc.realtime = boolean();
-        else if (full == "lcm.url") rc.lcm_url = v2.as<std::string>();
-        else if (full == "lcm.pose_channel") rc.pose_channel = v2.as<std::string>();
-        else if (full == "lcm.odometry_channel") rc.odometry_channel = v2.as<std::string>();
-        else if (full == "lcm.tuning_channel") rc.tuning_channel = v2.as<std::string>();
+        else if (full == "lcm.url") rc.lcm_url = text();
+        else if (full == "lcm.pose_channel") rc.pose_channel = text();
+        else if (full == "lcm.odometry_channel") rc.odometry_channel = text();
+        else if (full == "lcm.tuning_channel") rc.tuning_channel = text();
         else if (full == "online_tuner.enabled") rc.online_enabled = boolean();
-        else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = static_cast<int>(num(1, 100000));
-        else if (full == "online_tuner.window") rc.online_window = static_cast<int>(num(2, 1000));
+        else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = integer(1, 100000);
+        else if (full == "online_tuner.window") rc.online_window = integer(2, 1000);
         else if (full == "online_tuner.budget_ms") rc.online_budget_ms = num(1, 600000);
         else if (full == "online_tuner.cooldown_s") rc.online_cooldown_s = num(0, 3600);
-        else if (full == "online_tuner.threads") rc.online_threads = static_cast<int>(num(1, 64));
-        else if (full == "online_tuner.particles") rc.online_particles = static_cast<int>(num(1, 1000));
-        else if (full == "online_tuner.iterations") rc.online_iterations = static_cast<int>(num(0, 1000));
+        else if (full == "online_tuner.threads") rc.online_threads = integer(1, 64);
+        else if (full == "online_tuner.particles") rc.online_particles = integer(1, 1000);
+        else if (full == "online_tuner.iterations") rc.online_iterations = integer(0, 1000);
         else if (full == "online_tuner.tau_lo") rc.online_tau_lo = num(1e-5, 0.01);
         else if (full == "online_tuner.tau_hi") rc.online_tau_hi = num(1e-5, 0.01);
-        else if (full == "online_tuner.knob") rc.online_knob = v2.as<std::string>();
+        else if (full == "online_tuner.knob") rc.online_knob = text();
         else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
         else if (full == "online_tuner.apply_early") rc.online_apply_early = boolean();
-        else if (full == "online_tuner.cpu") rc.online_cpu = v2.as<std::string>();
-        else if (full == "online_tuner.fitness") rc.online_fitness = v2.as<std::string>();
+        else if (full == "online_tuner.cpu") rc.online_cpu = text();
+        else if (full == "online_tuner.fitness") rc.online_fitness = text();
         else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);
-        else if (full == "online_tuner.nice") rc.online_nice = static_cast<int>(num(-20, 19));
-        else if (full == "online_tuner.opencv_threads") rc.online_opencv_threads = static_cast<int>(num(0, 256));
-        else throw ConfigError(where(path, kv2.first) + ": unknown key '" + full + "'");
+        else if (full == "online_tuner.nice") rc.online_nice = integer(-20, 19);
+        else if (full == "online_tuner.opencv_threads") rc.online_opencv_threads = integer(0, 256);
+        else throw ConfigError(where(path, kv2.first) + ": unknown key " + shown(full));
       }
     } else {
-      throw ConfigError(where(path, kv.first) + ": unknown section '" + key + "' (known: source, camera, params, runtime, lcm, online_tuner)");
+      throw ConfigError(where(path, kv.first) + ": unknown section " + shown(key) + " (known: source, camera, params, runtime, lcm, online_tuner)");
     }
   }
   return rc;

@@ -1,5 +1,7 @@
 #include "core/camera.hpp"
 
+#include <cmath>
+
 #include <sstream>
 #include <stdexcept>
 
@@ -13,13 +15,21 @@ bool CameraIntrinsics::hasDistortion() const {
 
 std::string CameraIntrinsics::validate() const {
   std::ostringstream os;
-  if (!(fx > 0)) os << "camera.fx = " << fx << ": must be > 0";
-  else if (!(fy > 0)) os << "camera.fy = " << fy << ": must be > 0";
-  else if (width <= 0 || width > 8192) os << "camera.width = " << width << ": must be in [1, 8192]";
-  else if (height <= 0 || height > 8192) os << "camera.height = " << height << ": must be in [1, 8192]";
+  // Written as !(in range) so that NaN fails every check.
+  if (!(fx >= 1 && fx <= 1e5)) os << "camera.fx = " << fx << ": must be a finite focal length in [1, 100000] px";
+  else if (!(fy >= 1 && fy <= 1e5)) os << "camera.fy = " << fy << ": must be a finite focal length in [1, 100000] px";
+  else if (width <= 0 || width > kMaxImageSide) os << "camera.width = " << width << ": must be in [1, " << kMaxImageSide << "]";
+  else if (height <= 0 || height > kMaxImageSide) os << "camera.height = " << height << ": must be in [1, " << kMaxImageSide << "]";
   else if (!(cx >= 0 && cx < width)) os << "camera.cx = " << cx << ": must be in [0, width)";
   else if (!(cy >= 0 && cy < height)) os << "camera.cy = " << cy << ": must be in [0, height)";
-  else if (!(depth_scale > 0)) os << "camera.depth_scale = " << depth_scale << ": must be > 0 (raw units per metre)";
+  else if (!(depth_scale >= 1 && depth_scale <= 1e6))
+    os << "camera.depth_scale = " << depth_scale << ": must be a finite number in [1, 1000000] (raw units per metre)";
+  else
+    for (size_t i = 0; i < distortion.size(); ++i)
+      if (!(std::abs(distortion[i]) <= 1000)) {
+        os << "camera.distortion[" << i << "] = " << distortion[i] << ": must be finite, |k| <= 1000";
+        break;
+      }
   return os.str();
 }
 

@@ -11,6 +11,9 @@
 
 namespace rgbdvo {
 
+/// Largest image width or height accepted, pixels.
+constexpr int kMaxImageSide = 8192;
+
 /// Intrinsics of the (registered) colour/depth camera.
 struct CameraIntrinsics {
   double fx = 525.0;  ///< focal length, pixels
@@ -37,7 +40,9 @@ struct CameraIntrinsics {
     return {fx * p_cam.x() / p_cam.z() + cx, fy * p_cam.y() / p_cam.z() + cy};
   }
 
-  /// Empty when valid, else a message naming the field, its value and the rule.
+  /// Empty when valid, else a message naming the field, its value and the rule. Every value must
+  /// be finite: fx, fy in [1, 1e5] px, width, height in [1, kMaxImageSide], cx in [0, width),
+  /// cy in [0, height), depth_scale in [1, 1e6] raw units per metre, |distortion| <= 1000.
   std::string validate() const;
 
   /// Named presets: "ros_default" (525/525/319.5/239.5, what TUM recommends for its registered

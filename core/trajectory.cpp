@@ -1,20 +1,32 @@
 #include "core/trajectory.hpp"
 
+#include "core/text.hpp"
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <unistd.h>
 
 namespace rgbdvo {
 
 Trajectory readTumTrajectory(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": no such file or not readable");
+  if (const std::string why = regularFileProblem(path); !why.empty()) throw std::runtime_error(path + ": " + why);
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open for reading: " + std::strerror(errno));
   Trajectory out;
   std::string line;
   int lineno = 0;
-  while (std::getline(in, line)) {
+  for (;;) {
+    const LineRead lr = readLineBounded(in, line);
+    if (lr == LineRead::kEof) break;
     ++lineno;
+    if (lr == LineRead::kError) throw std::runtime_error(path + ":" + std::to_string(lineno) + ": read error");
+    if (lr == LineRead::kTooLong)
+      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": line longer than " +
+                               std::to_string(kMaxInputLineBytes) + " bytes, expected 'timestamp tx ty tz qx qy qz qw'");
     const auto first = line.find_first_not_of(" \t\r");
     if (first == std::string::npos || line[first] == '#') continue;
     std::istringstream is(line);
@@ -22,7 +34,9 @@ Trajectory readTumTrajectory(const std::string& path) {
     int n = 0;
     while (n < 8 && is >> v[n]) ++n;
     std::string rest;
-    if (n != 8 || (is >> rest && rest[0] != '#'))
+    bool finite = true;
+    for (int i = 0; i < n; ++i) finite = finite && std::isfinite(v[i]);
+    if (n != 8 || !finite || (is >> rest && rest[0] != '#'))
       throw std::runtime_error(path + ":" + std::to_string(lineno) + ": expected 'timestamp tx ty tz qx qy qz qw'");
     Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);
     const double norm = q.norm();
@@ -36,6 +50,7 @@ Trajectory readTumTrajectory(const std::string& path) {
     p.T_world_cam.translation() = Eigen::Vector3d(v[1], v[2], v[3]);
     out.push_back(p);
   }
+  if (in.bad()) throw std::runtime_error(path + ": read error after line " + std::to_string(lineno));
   return out;
 }
 
@@ -50,30 +65,19 @@ std::string formatTumPose(double t_s, const Eigen::Isometry3d& T) {
 }
 
 void writeTumTrajectory(const std::string& path, const Trajectory& traj) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error(path + ": cannot open for writing");
-  out << "# timestamp tx ty tz qx qy qz qw (camera to world)\n";
-  for (const auto& p : traj) out << formatTumPose(p.t_s, p.T_world_cam) << "\n";
-  if (!out) throw std::runtime_error(path + ": write failed");
+  CheckedLineWriter out(path, "trajectory");
+  out.writeLine("# timestamp tx ty tz qx qy qz qw (camera to world)");
+  for (const auto& p : traj) out.writeLine(formatTumPose(p.t_s, p.T_world_cam));
+  out.close();
 }
 
-TumTrajectoryWriter::TumTrajectoryWriter(const std::string& path) : path_(path) {
-  f_ = std::fopen(path.c_str(), "w");
-  if (!f_) throw std::runtime_error(path + ": cannot open for writing");
-  std::fputs("# timestamp tx ty tz qx qy qz qw (camera to world)\n", f_);
-}
-
-TumTrajectoryWriter::~TumTrajectoryWriter() {
-  if (f_) std::fclose(f_);
+TumTrajectoryWriter::TumTrajectoryWriter(const std::string& path) : out_(path, "trajectory") {
+  out_.writeLine("# timestamp tx ty tz qx qy qz qw (camera to world)");
 }
 
 void TumTrajectoryWriter::write(int64_t utime, const Eigen::Isometry3d& T) {
-  const std::string s = formatTumPose(static_cast<double>(utime) * 1e-6, T);
-  std::fputs(s.c_str(), f_);
-  std::fputc('\n', f_);
-  std::fflush(f_);
+  out_.writeLine(formatTumPose(static_cast<double>(utime) * 1e-6, T));
+  ++poses_;
 }
-
-void TumTrajectoryWriter::flush() { std::fflush(f_); }
 
 }  // namespace rgbdvo

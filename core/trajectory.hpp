@@ -2,6 +2,8 @@
 /// ("timestamp tx ty tz qx qy qz qw", seconds and metres, one pose per line, '#' comments).
 #pragma once
 
+#include "core/text.hpp"
+
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <cstdio>
@@ -17,29 +19,38 @@ struct StampedPose {
 using Trajectory = std::vector<StampedPose>;
 
 /// Reads a TUM trajectory. Throws std::runtime_error "PATH:LINE: expected 'timestamp tx ty tz qx
-/// qy qz qw'" (or "PATH: no such file") on bad input. Quaternions are normalised; a quaternion
-/// whose norm is far from 1 (|n - 1| > 0.01) is an error.
+/// qy qz qw'" (or "PATH: no such file", "PATH: is a directory", "PATH: is not a regular file",
+/// a line longer than kMaxInputLineBytes, a read error) on bad input. Only regular files are
+/// read (a FIFO or /dev/zero would never end). Quaternions are normalised; a quaternion whose
+/// norm is far from 1 (|n - 1| > 0.01) is an error.
 Trajectory readTumTrajectory(const std::string& path);
 
 /// One TUM line (no newline), 6 decimals for time, 9 significant for the rest.
 std::string formatTumPose(double t_s, const Eigen::Isometry3d& T_world_cam);
 
-/// Writes a whole trajectory. Throws std::runtime_error when the file cannot be written.
+/// Writes a whole trajectory. Throws std::runtime_error naming the path and errno when the file
+/// cannot be written completely.
 void writeTumTrajectory(const std::string& path, const Trajectory& traj);
 
 /// Appends poses line by line and flushes each, so a run that stops early keeps what it wrote.
+/// Every write is checked (CheckedLineWriter): a failed one (disk full, I/O error) throws
+/// "trajectory 'PATH': write failed: No space left on device" and leaves the file holding
+/// posesWritten() whole poses.
 class TumTrajectoryWriter {
  public:
-  explicit TumTrajectoryWriter(const std::string& path);  ///< throws when the file cannot be opened
-  ~TumTrajectoryWriter();
-  TumTrajectoryWriter(const TumTrajectoryWriter&) = delete;
-  TumTrajectoryWriter& operator=(const TumTrajectoryWriter&) = delete;
+  explicit TumTrajectoryWriter(const std::string& path);  ///< throws naming the path and errno
   void write(int64_t utime, const Eigen::Isometry3d& T_world_cam);
-  void flush();
+  /// Throws when the file is not all on disk (a failed write earlier, or fflush fails now).
+  void flush() { out_.flush(); }
+  /// Flushes and closes, checking fclose too. Throws like flush(). Idempotent.
+  void close() { out_.close(); }
+  /// Poses whose line reached the file (flushed) so far.
+  uint64_t posesWritten() const { return poses_; }
+  const std::string& path() const { return out_.path(); }
 
  private:
-  std::FILE* f_ = nullptr;
-  std::string path_;
+  CheckedLineWriter out_;
+  uint64_t poses_ = 0;
 };
 
 }  // namespace rgbdvo

@@ -6,12 +6,14 @@
 
 #include "config/config.hpp"
 #include "core/metrics.hpp"
+#include "core/text.hpp"
 
 #include <opencv2/imgcodecs.hpp>
 
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -65,15 +67,19 @@ bool parseStamp(const std::string& s, double& t) {
 /// Reads a list file line by line: calls `row(fields, lineno)` for each non-comment line.
 template <class Row>
 void readLines(const fs::path& file, Row row) {
-  std::error_code ec;
-  if (!fs::exists(file, ec)) throw SourceError(file.string() + ": no such file");
-  if (!fs::is_regular_file(file, ec)) throw SourceError(file.string() + ": not a regular file");
+  if (const std::string why = regularFileProblem(file.string()); !why.empty()) throw SourceError(file.string() + ": " + why);
   std::ifstream in(file, std::ios::binary);
-  if (!in) throw SourceError(file.string() + ": cannot open for reading");
+  if (!in) throw SourceError(file.string() + ": cannot open for reading: " + std::strerror(errno));
   std::string line;
   int lineno = 0;
-  while (std::getline(in, line)) {
+  for (;;) {
+    const LineRead lr = readLineBounded(in, line);
+    if (lr == LineRead::kEof) break;
     ++lineno;
+    if (lr == LineRead::kError) throw SourceError(file.string() + ":" + std::to_string(lineno) + ": read error");
+    if (lr == LineRead::kTooLong)
+      throw SourceError(file.string() + ":" + std::to_string(lineno) + ": line longer than " +
+                        std::to_string(kMaxInputLineBytes) + " bytes, expected a TUM list");
     if (lineno == 1 && line.rfind("\xEF\xBB\xBF", 0) == 0) line.erase(0, 3);  // UTF-8 byte order mark
     const auto first = line.find_first_not_of(" \t\r,");
     if (first == std::string::npos || line[first] == '#') continue;
@@ -87,10 +93,10 @@ void checkOrder(const fs::path& file, const std::string& name, int lineno, doubl
                 const ListEntry* prev) {
   if (!prev) return;
   if (t < prev->t_s)
-    throw SourceError(file.string() + ":" + std::to_string(lineno) + ": timestamp " + text + " goes backwards (previous " +
-                      prev->stamp_text + ")");
+    throw SourceError(file.string() + ":" + std::to_string(lineno) + ": timestamp " + escapeForMessage(text, 40) +
+                      " goes backwards (previous " + escapeForMessage(prev->stamp_text, 40) + ")");
   if (t == prev->t_s)
-    throw SourceError(file.string() + ":" + std::to_string(lineno) + ": timestamp " + text + " repeats line " +
+    throw SourceError(file.string() + ":" + std::to_string(lineno) + ": timestamp " + escapeForMessage(text, 40) + " repeats line " +
                       std::to_string(prev->line) + ", expected increasing timestamps in " + name);
 }
 
@@ -141,14 +147,24 @@ std::vector<FramePair> readAssociations(const fs::path& file) {
 }
 
 std::string rangeText(const std::vector<ListEntry>& l) {
-  return std::to_string(l.size()) + " stamps, " + l.front().stamp_text + " .. " + l.back().stamp_text;
+  return std::to_string(l.size()) + " stamps, " + escapeForMessage(l.front().stamp_text, 40) + " .. " +
+         escapeForMessage(l.back().stamp_text, 40);
+}
+
+/// True when `p` exists (a dangling symlink or a symlink loop counts: it is there and broken,
+/// which must be reported, not taken for absence). Other stat errors throw.
+bool present(const fs::path& p) {
+  std::error_code ec;
+  const fs::file_status st = fs::symlink_status(p, ec);
+  if (ec && ec != std::errc::no_such_file_or_directory)
+    throw SourceError(p.string() + ": " + ec.message());
+  return fs::exists(st);
 }
 
 std::vector<FramePair> associateLists(const fs::path& dir, std::string& how) {
   const fs::path rgb_file = dir / "rgb.txt", depth_file = dir / "depth.txt";
-  std::error_code ec;
-  if (!fs::exists(rgb_file, ec) || !fs::exists(depth_file, ec))
-    throw SourceError(dir.string() + ": no " + (fs::exists(rgb_file, ec) ? "depth.txt" : "rgb.txt") +
+  if (!present(rgb_file) || !present(depth_file))
+    throw SourceError(dir.string() + ": no " + (present(rgb_file) ? "depth.txt" : "rgb.txt") +
                       ", expected a TUM folder with rgb.txt and depth.txt, or associations.txt");
   const auto rgb = readList(rgb_file);
   const auto depth = readList(depth_file);
@@ -184,8 +200,7 @@ CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, std
       return CameraIntrinsics::preset(opt.camera_preset);
     }
     const fs::path own = dir / "camera.yaml";
-    std::error_code ec;
-    if (fs::exists(own, ec)) {
+    if (present(own)) {
       how = own.string();
       return loadCameraFile(own.string());
     }
@@ -294,7 +309,7 @@ std::unique_ptr<FrameSource> makeTumSource(const std::string& dir_or_file, const
     root = arg;
     fs::path assoc;
     for (const char* name : {"associations.txt", "associate.txt"})
-      if (fs::exists(root / name, ec)) {
+      if (present(root / name)) {
         assoc = root / name;
         break;
       }

@@ -11,7 +11,9 @@
 #include <chrono>
 #include <condition_variable>
 #include <atomic>
+#include <cerrno>
 #include <cstdio>
+#include <cstring>
 #include <deque>
 #include <fcntl.h>
 #include <mutex>
@@ -136,6 +138,16 @@ std::shared_ptr<LcmBus> LcmBus::open(const std::string& url) {
   bus->url_ = url;
   bus->provider_ = provider;
   bus->log_reader_ = provider == "file" && !contains(rest, "mode=w") && !contains(rest, "mode=a");
+  if (provider == "file" && contains(rest, "mode=w")) {
+    bus->log_writer_ = true;
+    bus->log_path_ = rest.substr(0, rest.find('?'));
+    errno = 0;
+    bus->log_file_ = std::fopen(bus->log_path_.c_str(), "wb");
+    if (!bus->log_file_)
+      throw LcmError("LCM " + url + ": cannot open log file '" + bus->log_path_ + "' for writing (" +
+                     std::strerror(errno ? errno : EIO) + ")");
+    return bus;
+  }
   std::string chatter;
   {
     StderrCapture capture;
@@ -149,7 +161,61 @@ std::shared_ptr<LcmBus> LcmBus::open(const std::string& url) {
   return bus;
 }
 
-LcmBus::~LcmBus() = default;
+LcmBus::~LcmBus() { closeLog(); }
+
+lcm::LCM& LcmBus::lcm() {
+  if (!lcm_) throw std::logic_error("LCM " + url_ + ": a log being written has no lcm::LCM instance (nothing to subscribe to)");
+  return *lcm_;
+}
+
+namespace {
+void putBigEndian(std::string& out, uint64_t v, int bytes) {
+  for (int i = bytes - 1; i >= 0; --i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
+}
+}  // namespace
+
+std::string LcmBus::writeLogEvent(const std::string& channel, const void* data, size_t size) {
+  if (!log_file_) return log_error_.empty() ? "LCM " + url_ + ": not a log being written" : log_error_;
+  // An LCM log event (lcm/eventlog.c's format): magic 0xEDA1DA01, eventnum, timestamp in us
+  // since the epoch, channel length, data length (big endian), then channel and data.
+  std::string ev;
+  ev.reserve(28 + channel.size() + size);
+  putBigEndian(ev, 0xEDA1DA01u, 4);
+  putBigEndian(ev, static_cast<uint64_t>(log_events_), 8);
+  putBigEndian(ev, static_cast<uint64_t>(std::chrono::duration_cast<std::chrono::microseconds>(
+                                             std::chrono::system_clock::now().time_since_epoch()).count()), 8);
+  putBigEndian(ev, channel.size(), 4);
+  putBigEndian(ev, size, 4);
+  ev += channel;
+  ev.append(static_cast<const char*>(data), size);
+  errno = 0;
+  if (std::fwrite(ev.data(), 1, ev.size(), log_file_) != ev.size() || std::fflush(log_file_) != 0) {
+    log_error_ = "LCM log '" + log_path_ + "': write failed: " + std::strerror(errno ? errno : EIO);
+    std::fclose(log_file_);
+    log_file_ = nullptr;
+    // Cut the torn event so that the log holds whole events only (a regular file).
+    if (::truncate(log_path_.c_str(), static_cast<off_t>(log_bytes_)) != 0) {
+      // /dev/full and the like: nothing to cut.
+    }
+    return log_error_;
+  }
+  log_bytes_ += static_cast<int64_t>(ev.size());
+  ++log_events_;
+  return {};
+}
+
+std::string LcmBus::closeLog() {
+  if (!log_file_) return log_error_;
+  errno = 0;
+  const bool flushed = std::fflush(log_file_) == 0;
+  const int err = errno;
+  errno = 0;
+  const bool closed = std::fclose(log_file_) == 0;
+  log_file_ = nullptr;
+  if (!flushed || !closed)
+    log_error_ = "LCM log '" + log_path_ + "': close failed: " + std::strerror(!flushed ? err : (errno ? errno : EIO));
+  return log_error_;
+}
 
 // -------------------------------------------------------------------------------- LcmPublisher
 
@@ -174,6 +240,7 @@ struct LcmPublisher::Impl {
   bool in_flight = false;
   bool stop = false;
   PublisherStats stats;
+  std::string write_error;  // first failed write of a log being written
   // Finite-difference state for pose_t.vel / rotation_rate (caller thread only).
   bool have_prev = false;
   int64_t prev_utime = 0;
@@ -199,8 +266,21 @@ struct LcmPublisher::Impl {
     return true;
   }
 
+  /// Hands one message to LCM, or writes it to the log (a log writer bus). 0 on success.
+  template <class Msg>
+  int send(const std::string& channel, const Msg& msg) {
+    if (!bus->isLogWriter()) return bus->lcm().publish(channel, &msg);
+    const int n = msg.getEncodedSize();
+    std::vector<uint8_t> buf(static_cast<size_t>(std::max(n, 0)));
+    if (n < 0 || msg.encode(buf.data(), 0, n) != n) return -1;
+    const std::string err = bus->writeLogEvent(channel, buf.data(), buf.size());
+    if (err.empty()) return 0;
+    std::lock_guard<std::mutex> lk(mu);
+    if (write_error.empty()) write_error = err;
+    return -1;
+  }
+
   void loop() {
-    lcm::LCM& l = bus->lcm();
     std::unique_lock<std::mutex> lk(mu);
     for (;;) {
       cv.wait_for(lk, poll, [&] { return stop || !queue.empty(); });
@@ -212,10 +292,10 @@ struct LcmPublisher::Impl {
       lk.unlock();
       uint64_t ok = 0, err = 0;
       if (it.is_frame) {
-        (l.publish(channels.pose, &it.pose) == 0 ? ok : err)++;
-        (l.publish(channels.odometry, &it.odom) == 0 ? ok : err)++;
+        (send(channels.pose, it.pose) == 0 ? ok : err)++;
+        (send(channels.odometry, it.odom) == 0 ? ok : err)++;
       } else {
-        (l.publish(channels.tuning, &it.tuning) == 0 ? ok : err)++;
+        (send(channels.tuning, it.tuning) == 0 ? ok : err)++;
       }
       lk.lock();
       queued_messages -= it.is_frame ? 2 : 1;
@@ -253,6 +333,8 @@ LcmPublisher::~LcmPublisher() {
   impl_->cv.notify_all();
   if (impl_->thread.joinable()) impl_->thread.join();
 }
+
+
 
 const LcmChannels& LcmPublisher::channels() const { return impl_->channels; }
 const std::shared_ptr<LcmBus>& LcmPublisher::bus() const { return impl_->bus; }
@@ -353,6 +435,11 @@ bool LcmPublisher::flush(double timeout_s) {
   impl_->cv.notify_one();  // do not wait for the sender's next poll
   return impl_->drained_cv.wait_for(lk, std::chrono::duration<double>(timeout_s),
                                     [&] { return impl_->queue.empty() && !impl_->in_flight; });
+}
+
+std::string LcmPublisher::writeError() const {
+  std::lock_guard<std::mutex> lk(impl_->mu);
+  return impl_->write_error;
 }
 
 PublisherStats LcmPublisher::stats() const {

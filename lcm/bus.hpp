@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cstdint>
+#include <cstdio>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -24,6 +25,7 @@
 namespace lcm {
 class LCM;
 }
+
 
 namespace rgbdvo {
 
@@ -58,14 +60,30 @@ class LcmBus {
   const std::string& provider() const { return provider_; }
   /// True for file://...?mode=r (replay of a log; handle() returns < 0 at its end).
   bool isLogReader() const { return log_reader_; }
+  /// True for file://PATH?mode=w: rgbdvo writes that log itself (LCM's own log provider buffers
+  /// its writes and ignores write errors, so a full disk would go unnoticed), every event
+  /// checked and flushed. There is then no lcm::LCM instance: lcm() throws std::logic_error.
+  bool isLogWriter() const { return log_writer_; }
   /// The underlying instance (include <lcm/lcm-cpp.hpp> to use it).
-  lcm::LCM& lcm() { return *lcm_; }
+  lcm::LCM& lcm();
+
+  /// Log writer only: appends one event (timestamp now) and flushes it. Returns "" on success,
+  /// else "LCM log 'PATH': write failed: <errno text>"; after a failure the torn event is cut off
+  /// and every later call fails with the same message.
+  std::string writeLogEvent(const std::string& channel, const void* data, size_t size);
+  /// Log writer only: flushes and closes the file (fclose checked); "" or the error. Idempotent.
+  std::string closeLog();
 
  private:
   LcmBus() = default;
   std::unique_ptr<lcm::LCM> lcm_;
   std::string url_, provider_;
   bool log_reader_ = false;
+  bool log_writer_ = false;
+  std::FILE* log_file_ = nullptr;
+  std::string log_path_, log_error_;
+  int64_t log_bytes_ = 0;   ///< bytes of whole events on disk
+  int64_t log_events_ = 0;
 };
 
 /// Counters of a publisher.
@@ -101,6 +119,8 @@ class LcmPublisher {
   /// Waits until everything queued has been handed to LCM, at most `timeout_s`. True if drained.
   bool flush(double timeout_s = 2.0);
   PublisherStats stats() const;
+  /// The first write error of a file://...?mode=w log ("" = none): the run must then fail.
+  std::string writeError() const;
   const LcmChannels& channels() const;
   const std::shared_ptr<LcmBus>& bus() const;
 

@@ -12,13 +12,19 @@ target_compile_definitions(rgbdvo_test_main PUBLIC
 
 file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
+# --warn NoTests: a test whose name reached Catch mangled (it matches nothing) fails instead of
+# passing with nothing run; test_names_unsplit refuses the ';' that would mangle it.
+set(RGBDVO_TEST_EXES "")
 foreach(src ${RGBDVO_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE rgbdvo_test_main rgbdvo_app)
   add_dependencies(${name} rgbdvo)
-  catch_discover_tests(${name} TEST_PREFIX "${name}: " PROPERTIES TIMEOUT 600)
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600)
+  string(APPEND RGBDVO_TEST_EXES "$<TARGET_FILE:${name}>|")
 endforeach()
+add_test(NAME test_names_unsplit
+  COMMAND ${CMAKE_COMMAND} "-DEXES=${RGBDVO_TEST_EXES}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.cmake)
 
 # Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here.
 file(GLOB RGBDVO_TEST_SUBDIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)

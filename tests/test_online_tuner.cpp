@@ -308,7 +308,7 @@ TEST_CASE("A job seeds particle 0 with the off-line best, then the bests of earl
   }
 }
 
-TEST_CASE("At most one job runs at a time; triggers meanwhile are counted and ignored", "[online]") {
+TEST_CASE("At most one job runs at a time, and triggers meanwhile are counted and ignored", "[online]") {
   DirectLoop L;
   L.opt.trigger_survivors = 100000;  // every tracked frame triggers
   std::atomic<int> active{0}, peak{0};

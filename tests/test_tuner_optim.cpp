@@ -134,7 +134,7 @@ TEST_CASE("EA population never exceeds its maximum (and does reach it)", "[ea]")
   }
 }
 
-TEST_CASE("Same seed gives the same result whatever the thread count; another seed differs", "[pso][ea][determinism]") {
+TEST_CASE("Same seed gives the same result whatever the thread count, and another seed differs", "[pso][ea][determinism]") {
   // A cheap objective with uneven run times, so that completion order varies between threads.
   auto uneven = [](const Eigen::VectorXd& x) {
     if (x[0] < 0.3) std::this_thread::sleep_for(std::chrono::microseconds(200));

@@ -1,5 +1,6 @@
 // rgbdvo run: replay a source (or run a live one) through the odometry and the sinks.
 #include "config/config.hpp"
+#include "core/text.hpp"
 #include "drivers/frame_source.hpp"
 #include "tools/app/cli.hpp"
 #include "tools/app/online_hook.hpp"
@@ -19,6 +20,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <limits>
 
 using namespace rgbdvo;
 
@@ -54,7 +56,9 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
   --online-fitness F   self (default: no ground truth needed) | rpe (window RPE vs --gt)
   --quiet              no progress line
 Exit codes: 0 done (also after SIGINT/SIGTERM: the frame in hand is finished and every output
-flushed), 2 usage error, 1 runtime error (unreadable input, source failure, LCM unreachable).
+flushed), 2 usage or config error (every setting and output path is checked before the source
+is opened), 1 runtime error (unreadable input, source failure, LCM unreachable, a failed write:
+disk full, ...; no frame produced a pose; more than one frame and none tracked).
 )";
 
 std::string sigName(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : std::to_string(s); }
@@ -71,6 +75,8 @@ static int runCommand(const std::vector<std::string>& argv) {
                "online-fitness"});
   if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
 
+  // Every setting is checked before any source, bus or output is opened: a usage or config
+  // error exits 2 at once, whatever section it is in.
   RunConfig cfg;
   if (a.has("config")) cfg = loadRunConfig(a.get("config"));
   const std::string spec = a.get("source", cfg.source);
@@ -81,30 +87,57 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (a.has("params")) params = resolveParams(a.get("params"), params);
   SourceOptions so;
   if (a.has("seed")) {
-    const long long seed = a.getInt("seed", 0);
-    if (seed < 0) throw cli::UsageError("--seed = " + std::to_string(seed) + ": expected >= 0");
-    params.seed = static_cast<uint64_t>(seed);
-    so.seed = static_cast<uint64_t>(seed);
+    const uint64_t seed = a.getUnsigned64("seed", 0);
+    params.seed = seed;
+    so.seed = seed;
   }
-  if (const std::string e = validate(params); !e.empty()) throw std::runtime_error("parameters: " + e);
-  const long long frames = a.getInt("frames", 0);
-  if (frames < 0) throw cli::UsageError("--frames = " + std::to_string(frames) + ": expected >= 0");
+  if (const std::string e = validate(params); !e.empty()) throw cli::UsageError("parameters: " + e);
+  const long long frames = a.getInt("frames", 0, 0, std::numeric_limits<int>::max());
   so.frames = static_cast<int>(frames);
   bool camera_from_cli = false;
   if (a.has("camera")) {
     const std::string c = a.get("camera");
     camera_from_cli = true;
-    if (std::filesystem::exists(c) || c.find(".yaml") != std::string::npos || c.find(".yml") != std::string::npos)
+    if (std::filesystem::exists(c) || c.find(".yaml") != std::string::npos || c.find(".yml") != std::string::npos) {
       so.camera_file = c;
-    else
+      loadCameraFile(c);  // ConfigError (exit 2) now rather than from inside the source
+    } else {
+      try {
+        CameraIntrinsics::preset(c);
+      } catch (const std::invalid_argument& e) {
+        throw cli::UsageError(std::string("--camera: ") + e.what());
+      }
       so.camera_preset = c;
+    }
   }
   RuntimeOptions ro;
-  const long long queue = a.getInt("queue", cfg.queue_capacity);
-  if (queue < 1) throw cli::UsageError("--queue = " + std::to_string(queue) + ": expected >= 1");
-  ro.queue_capacity = static_cast<size_t>(queue);
+  ro.queue_capacity = static_cast<size_t>(a.getInt("queue", cfg.queue_capacity, 1, 1000));
   ro.realtime = a.flag("realtime") || cfg.realtime;
   ro.max_frames = static_cast<uint64_t>(frames);
+
+  const bool online = a.flag("online") || cfg.online_enabled;
+  if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
+  const std::string cfg_name = a.has("config") ? a.get("config") + ": " : "";
+  auto checkedOnlineOptions = [&](const Trajectory& gt_traj) {
+    OnlineTunerOptions o;
+    try {
+      o = onlineOptions(cfg, gt_traj);
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(cfg_name + "online_tuner: " + e.what());
+    }
+    if (std::string e = o.validate(); !e.empty()) throw cli::UsageError(cfg_name + "online_tuner: " + e);
+    return o;
+  };
+  if (online) checkedOnlineOptions({});
+
+  // Ground truth given by the user: a regular file, read now (a FIFO or /dev/zero never ends).
+  GroundTruth gt;
+  if (a.has("gt")) {
+    const std::string g = a.get("gt");
+    if (const std::string why = regularFileProblem(g); !why.empty()) throw cli::UsageError("--gt " + g + ": " + why);
+    gt = GroundTruth{readTumTrajectory(g), g};
+    if (gt.traj.empty()) throw std::runtime_error("--gt " + g + ": no poses in the file");
+  }
 
   // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
   std::atomic<bool> stop_flag{false};
@@ -133,23 +166,63 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
 #endif
 
-  std::unique_ptr<FrameSource> source = openSource(spec, so);
+  // Outputs before the source: an unwritable path is a usage error found at once. Files made
+  // here are removed again when the source then fails to open (nothing was written to them).
+  std::vector<std::string> created;
+  auto removeCreated = [&] {
+    for (const auto& f : created) {
+      std::error_code ec;
+      if (std::filesystem::is_regular_file(f, ec)) std::filesystem::remove(f, ec);  // never /dev/null
+    }
+  };
+  auto openOutput = [&](auto make, const std::string& path) {
+    try {
+      auto sink = make();
+      created.push_back(path);
+      return sink;
+    } catch (const OpenForWritingError& e) {
+      removeCreated();
+      throw cli::UsageError(e.what());
+    } catch (...) {  // e.g. the header cannot be written: a runtime error (disk full)
+      removeCreated();
+      throw;
+    }
+  };
+  auto traj_sink = openOutput([&] { return std::make_shared<TrajectorySink>(traj_path); }, traj_path);
+  std::shared_ptr<StatsCsvSink> stats_sink;
+  if (a.has("stats")) stats_sink = openOutput([&] { return std::make_shared<StatsCsvSink>(a.get("stats")); }, a.get("stats"));
+  std::string params_log;
+  auto tuner_slot = std::make_shared<OnlineTuner*>(nullptr);
+  std::shared_ptr<ParamsVersionSink> params_sink;
+  if (online && a.has("stats")) {
+    params_log = a.get("stats");
+    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
+    params_log += ".params.csv";
+    params_sink = openOutput(
+        [&] {
+          return std::make_shared<ParamsVersionSink>(params_log, [tuner_slot](int v) {
+            return *tuner_slot ? (*tuner_slot)->paramsForVersion(v) : std::nullopt;
+          });
+        },
+        params_log);
+  }
+
+  std::unique_ptr<FrameSource> source;
+  try {
+    source = openSource(spec, so);
+  } catch (...) {
+    removeCreated();
+    throw;
+  }
   const CameraIntrinsics camera = (!camera_from_cli && cfg.has_camera) ? cfg.camera : source->camera();
   if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
 
   // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
-  GroundTruth gt = a.has("gt") ? GroundTruth{readTumTrajectory(a.get("gt")), a.get("gt")} : sourceGroundTruth(spec, *source, so.frames, so.seed);
+  if (!a.has("gt")) gt = sourceGroundTruth(spec, *source, so.frames, so.seed);
 
-  const bool online = a.flag("online") || cfg.online_enabled;
-  if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
   OnlineTunerOptions online_opt;
   if (online) {
-    try {
-      online_opt = onlineOptions(cfg, gt.traj);
-    } catch (const std::invalid_argument& e) {
-      throw cli::UsageError(e.what());
-    }
-    if (std::string e = online_opt.validate(); !e.empty()) throw cli::UsageError("online_tuner: " + e);
+    online_opt = checkedOnlineOptions(gt.traj);
     // The VO keeps one core: its AKAZE runs single-threaded, the tuner's job thread takes the other.
     if (cfg.online_opencv_threads > 0) cv::setNumThreads(cfg.online_opencv_threads);
   }
@@ -158,17 +231,11 @@ static int runCommand(const std::vector<std::string>& argv) {
   Runtime rt(std::move(source), camera, online ? withDetectionFloor(params, online_opt) : params, ro);
   std::shared_ptr<OnlineTuner> tuner;
   if (online) tuner = attachOnlineTuner(rt, params, online_opt);
+  *tuner_slot = tuner.get();
   auto collector = std::make_shared<TrajectoryCollector>();
-  rt.addSink(std::make_shared<TrajectorySink>(traj_path));
-  if (a.has("stats")) rt.addSink(std::make_shared<StatsCsvSink>(a.get("stats")));
-  std::string params_log;
-  if (tuner && a.has("stats")) {
-    params_log = a.get("stats");
-    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
-    params_log += ".params.csv";
-    OnlineTuner* t = tuner.get();
-    rt.addSink(std::make_shared<ParamsVersionSink>(params_log, [t](int v) { return t->paramsForVersion(v); }));
-  }
+  rt.addSink(traj_sink);
+  if (stats_sink) rt.addSink(stats_sink);
+  if (params_sink) rt.addSink(params_sink);
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) rt.addSink(std::make_shared<LcmSink>(publisher));
 #endif
@@ -178,11 +245,17 @@ static int runCommand(const std::vector<std::string>& argv) {
 
   rt_ptr.store(&rt);
   if (stop_flag.load()) rt.requestStop();
-  const RunSummary s = rt.run();
+  RunSummary s = rt.run();
   rt_ptr.store(nullptr);
   if (stopper.signalReceived())
     std::cerr << "rgbdvo run: " << sigName(stopper.signalReceived()) << ": stopped after " << s.counters.processed
               << " frames; outputs flushed\n";
+  // Close the files now, so that a failing close is reported too.
+  try {
+    traj_sink->close();
+  } catch (const std::exception& e) {
+    if (!s.failed) s.failed = true, s.failure = e.what();
+  }
 
   std::cout << "source:     " << rt.source().describe() << "\n";
   printRunSummary(std::cout, s);
@@ -191,6 +264,7 @@ static int runCommand(const std::vector<std::string>& argv) {
     const PublisherStats ps = publisher->stats();
     std::cout << "lcm:        " << ps.published << " messages published to " << lcm_url << " (" << ps.dropped_full
               << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
+    if (const std::string e = publisher->writeError(); !e.empty() && !s.failed) s.failed = true, s.failure = e;
   }
 #endif
   if (tuner) {
@@ -198,9 +272,20 @@ static int runCommand(const std::vector<std::string>& argv) {
     printOnlineSummary(std::cout, *tuner);
     if (!params_log.empty()) std::cout << "params log: " << params_log << "\n";
   }
-  std::cout << "trajectory: " << traj_path << " (" << collector->trajectory().size() << " poses)\n";
+  // What is on disk, never more: the count of whole lines that reached the file.
+  std::cout << "trajectory: " << traj_path << " (" << traj_sink->posesWritten() << " poses)\n";
   printAccuracy(std::cout, collector->trajectory(), gt);
   if (s.failed) throw std::runtime_error(s.failure);
+  if (!s.stopped) {
+    if (traj_sink->posesWritten() == 0)
+      throw std::runtime_error("no frame produced a pose (" + std::to_string(s.counters.captured) + " captured, " +
+                               std::to_string(s.counters.skipped) + " skipped as bad input, " +
+                               std::to_string(s.counters.processed) + " processed)");
+    const auto ok = s.by_status.find(VoStatus::kSuccess);
+    if (s.counters.processed > 1 && (ok == s.by_status.end() || ok->second == 0))
+      throw std::runtime_error("no frame was tracked: " + std::to_string(s.counters.processed) +
+                               " processed, none SUCCESS (" + statusCounts(s) + ")");
+  }
   return 0;
 }
 

@@ -1,4 +1,6 @@
 // rgbdvo: the one executable. Subcommands live in tools/cmd_*.cpp and register themselves.
+#include "config/config.hpp"
+#include "core/text.hpp"
 #include "tools/app/cli.hpp"
 
 #include <exception>
@@ -31,10 +33,13 @@ int main(int argc, char** argv) {
   try {
     return it->second.run(args);
   } catch (const cli::UsageError& e) {
-    std::cerr << "rgbdvo " << name << ": " << e.what() << "\n";
+    std::cerr << "rgbdvo " << name << ": " << escapeForMessage(e.what(), 1000) << "\n";
+    return 2;
+  } catch (const ConfigError& e) {  // a settings file the user gave: a usage error too
+    std::cerr << "rgbdvo " << name << ": " << escapeForMessage(e.what(), 1000) << "\n";
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "rgbdvo " << name << ": error: " << e.what() << "\n";
+    std::cerr << "rgbdvo " << name << ": error: " << escapeForMessage(e.what(), 1000) << "\n";
     return 1;
   }
 }

@@ -53,7 +53,7 @@ foreach(f ${synth_sources})
 endforeach()
 if(have_synth)
   target_sources(RgbdvoFakeDevice PRIVATE ${synth_sources} ${CMAKE_SOURCE_DIR}/core/camera.cpp
-    ${CMAKE_SOURCE_DIR}/core/trajectory.cpp ${CMAKE_SOURCE_DIR}/core/frame.cpp)
+    ${CMAKE_SOURCE_DIR}/core/trajectory.cpp ${CMAKE_SOURCE_DIR}/core/text.cpp ${CMAKE_SOURCE_DIR}/core/frame.cpp)
   target_compile_definitions(RgbdvoFakeDevice PRIVATE RGBDVO_FAKE_HAVE_SYNTH=1)
   target_include_directories(RgbdvoFakeDevice PRIVATE ${CMAKE_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(RgbdvoFakeDevice PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)

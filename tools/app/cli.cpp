@@ -1,6 +1,9 @@
 #include "tools/app/cli.hpp"
 
 #include <algorithm>
+#include <cctype>
+#include <cerrno>
+#include <cmath>
 #include <cstdlib>
 #include <unistd.h>
 
@@ -62,17 +65,42 @@ double Args::getDouble(const std::string& name, double def) const {
   if (!has(name)) return def;
   const std::string s = get(name);
   char* end = nullptr;
+  errno = 0;
   const double v = std::strtod(s.c_str(), &end);
-  if (s.empty() || *end != '\0') throw UsageError("--" + name + " = '" + s + "': expected a number");
+  if (s.empty() || *end != '\0' || !std::isfinite(v) || errno == ERANGE)
+    throw UsageError("--" + name + " = '" + s + "': expected a finite number");
   return v;
 }
 long long Args::getInt(const std::string& name, long long def) const {
   if (!has(name)) return def;
   const std::string s = get(name);
+  bool digits = !s.empty();
+  for (size_t i = 0; i < s.size() && digits; ++i)
+    digits = std::isdigit(static_cast<unsigned char>(s[i])) || (i == 0 && s[i] == '-' && s.size() > 1);
+  if (!digits) throw UsageError("--" + name + " = '" + s + "': expected an integer");
   char* end = nullptr;
+  errno = 0;
   const long long v = std::strtoll(s.c_str(), &end, 10);
-  if (s.empty() || *end != '\0') throw UsageError("--" + name + " = '" + s + "': expected an integer");
+  if (errno == ERANGE) throw UsageError("--" + name + " = '" + s + "': out of range");
   return v;
+}
+long long Args::getInt(const std::string& name, long long def, long long lo, long long hi) const {
+  const long long v = getInt(name, def);
+  if (has(name) && (v < lo || v > hi))
+    throw UsageError("--" + name + " = " + get(name) + ": expected an integer in [" + std::to_string(lo) + ", " +
+                     std::to_string(hi) + "]");
+  return v;
+}
+uint64_t Args::getUnsigned64(const std::string& name, uint64_t def) const {
+  if (!has(name)) return def;
+  const std::string s = get(name);
+  bool digits = !s.empty();
+  for (char c : s) digits = digits && std::isdigit(static_cast<unsigned char>(c));
+  errno = 0;
+  const unsigned long long v = digits ? std::strtoull(s.c_str(), nullptr, 10) : 0;
+  if (!digits || errno == ERANGE)
+    throw UsageError("--" + name + " = '" + s + "': expected an integer in [0, 18446744073709551615]");
+  return static_cast<uint64_t>(v);
 }
 
 static std::map<std::string, CommandInfo>& registry() {

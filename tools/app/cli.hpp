@@ -3,6 +3,7 @@
 /// Exit codes: 0 success, 2 usage error (UsageError), 1 runtime error (any other exception).
 #pragma once
 
+#include <cstdint>
 #include <functional>
 #include <map>
 #include <optional>
@@ -28,7 +29,12 @@ class Args {
   std::string require(const std::string& name) const;  ///< UsageError when absent
   std::vector<std::string> all(const std::string& name) const;
   double getDouble(const std::string& name, double def) const;  ///< UsageError when not a number
+  /// UsageError when not a decimal integer (no fraction, exponent or hex) or out of range of
+  /// long long; the second form also when outside [lo, hi].
   long long getInt(const std::string& name, long long def) const;
+  long long getInt(const std::string& name, long long def, long long lo, long long hi) const;
+  /// A decimal integer in [0, 2^64 - 1] (seeds).
+  uint64_t getUnsigned64(const std::string& name, uint64_t def) const;
   const std::vector<std::string>& positional() const { return positional_; }
 
  private:

@@ -103,17 +103,10 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner) {
 }
 
 ParamsVersionSink::ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup)
-    : path_(path), lookup_(std::move(lookup)) {
-  f_ = std::fopen(path.c_str(), "w");
-  if (!f_) throw std::runtime_error("parameter log '" + path + "': cannot open for writing: " + std::strerror(errno));
+    : out_(path, "parameter log"), lookup_(std::move(lookup)) {
   std::string header = "params_version,first_seq,first_utime";
   for (const auto& s : paramTable()) header += std::string(",") + s.name;
-  std::fprintf(f_, "%s\n", header.c_str());
-  std::fflush(f_);
-}
-
-ParamsVersionSink::~ParamsVersionSink() {
-  if (f_) std::fclose(f_);
+  out_.writeLine(header);
 }
 
 void ParamsVersionSink::onFrame(const FrameResult& r, const RunCounters&) {
@@ -126,13 +119,9 @@ void ParamsVersionSink::onFrame(const FrameResult& r, const RunCounters&) {
     os << ',';
     if (p) os << getParam(*p, s);
   }
-  if (std::fprintf(f_, "%s\n", os.str().c_str()) < 0 || std::fflush(f_) != 0)
-    throw std::runtime_error("parameter log '" + path_ + "': write failed: " + std::strerror(errno));
+  out_.writeLine(os.str());
 }
 
-void ParamsVersionSink::flush() {
-  if (f_ && std::fflush(f_) != 0)
-    throw std::runtime_error("parameter log '" + path_ + "': flush failed: " + std::strerror(errno));
-}
+void ParamsVersionSink::flush() { out_.flush(); }
 
 }  // namespace rgbdvo

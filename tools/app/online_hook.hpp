@@ -3,6 +3,7 @@
 #pragma once
 
 #include "config/config.hpp"
+#include "core/text.hpp"
 #include "tools/app/runtime.hpp"
 #include "tuner/online_tuner.hpp"
 
@@ -40,13 +41,11 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner);
 class ParamsVersionSink : public Sink {
  public:
   ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup);  ///< throws naming the path
-  ~ParamsVersionSink() override;
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void flush() override;
 
  private:
-  std::FILE* f_ = nullptr;
-  std::string path_;
+  CheckedLineWriter out_;
   std::function<std::optional<VoParams>(int)> lookup_;
   std::set<int> written_;
 };

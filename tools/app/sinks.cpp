@@ -1,5 +1,7 @@
 #include "tools/app/sinks.hpp"
 
+#include "core/text.hpp"
+
 #ifdef RGBDVO_HAVE_LCM
 #include "lcm/bus.hpp"
 #endif
@@ -36,16 +38,7 @@ std::string StatsCsvSink::header() {
          "captured,processed,dropped,skipped";
 }
 
-StatsCsvSink::StatsCsvSink(const std::string& path) : path_(path) {
-  f_ = std::fopen(path.c_str(), "w");
-  if (!f_) throw std::runtime_error("stats file '" + path + "': cannot open for writing: " + std::strerror(errno));
-  std::fprintf(f_, "%s\n", header().c_str());
-  std::fflush(f_);
-}
-
-StatsCsvSink::~StatsCsvSink() {
-  if (f_) std::fclose(f_);
-}
+StatsCsvSink::StatsCsvSink(const std::string& path) : out_(path, "stats file") { out_.writeLine(header()); }
 
 namespace {
 // CSV field: quoted when it holds a comma, quote or newline.
@@ -78,28 +71,22 @@ void StatsCsvSink::onFrame(const FrameResult& r, const RunCounters& c) {
   os << ',' << r.times.detect << ',' << r.times.depth << ',' << r.times.match << ',' << r.times.ransac1 << ','
      << r.times.ransac2 << ',' << r.times.refine << ',' << r.times.total;
   os << ',' << c.captured << ',' << c.processed << ',' << c.dropped << ',' << c.skipped;
-  const std::string line = os.str();
-  if (std::fprintf(f_, "%s\n", line.c_str()) < 0 || std::fflush(f_) != 0)
-    throw std::runtime_error("stats file '" + path_ + "': write failed: " + std::strerror(errno));
+  out_.writeLine(os.str());
+  ++rows_;
 }
 
 void StatsCsvSink::onTuningEvent(const TuningEvent& e) {
-  std::fprintf(f_, "# tuning %s job=%lld trigger=%llu window=%llu..%llu evaluations=%d fitness=%g->%g version=%d %s\n",
-               toString(e.kind), static_cast<long long>(e.job_id), static_cast<unsigned long long>(e.trigger_seq),
-               static_cast<unsigned long long>(e.window_first_seq), static_cast<unsigned long long>(e.window_last_seq),
-               e.evaluations, e.fitness_before, e.fitness_after, e.params_version, e.message.c_str());
-  std::fflush(f_);
+  char buf[512];
+  std::snprintf(buf, sizeof buf, "# tuning %s job=%lld trigger=%llu window=%llu..%llu evaluations=%d fitness=%g->%g version=%d ",
+                toString(e.kind), static_cast<long long>(e.job_id), static_cast<unsigned long long>(e.trigger_seq),
+                static_cast<unsigned long long>(e.window_first_seq), static_cast<unsigned long long>(e.window_last_seq),
+                e.evaluations, e.fitness_before, e.fitness_after, e.params_version);
+  out_.writeLine(buf + escapeForMessage(e.message, 1000));
 }
 
-void StatsCsvSink::onWarning(const std::string& message) {
-  std::fprintf(f_, "# warning %s\n", message.c_str());
-  std::fflush(f_);
-}
+void StatsCsvSink::onWarning(const std::string& message) { out_.writeLine("# warning " + escapeForMessage(message, 1000)); }
 
-void StatsCsvSink::flush() {
-  if (f_ && std::fflush(f_) != 0)
-    throw std::runtime_error("stats file '" + path_ + "': flush failed: " + std::strerror(errno));
-}
+void StatsCsvSink::flush() { out_.flush(); }
 
 // ------------------------------------------------------------------------------------- LogSink
 
@@ -107,13 +94,13 @@ void LogSink::onTuningEvent(const TuningEvent& e) {
   os_ << "rgbdvo: tuning " << toString(e.kind) << " job " << e.job_id << " (trigger frame " << e.trigger_seq
       << ", window " << e.window_first_seq << ".." << e.window_last_seq << ", " << e.evaluations
       << " evaluations, fitness " << e.fitness_before << " -> " << e.fitness_after << ")"
-      << (e.message.empty() ? "" : ": " + e.message) << "\n";
+      << (e.message.empty() ? "" : ": " + escapeForMessage(e.message, 400)) << "\n";
 }
 
 void LogSink::onWarning(const std::string& message) {
   ++warnings_;
   if (warnings_ <= max_lines_) {
-    os_ << "rgbdvo: warning: " << message << "\n";
+    os_ << "rgbdvo: warning: " << escapeForMessage(message, 400) << "\n";
     if (warnings_ == max_lines_) os_ << "rgbdvo: further warnings are only counted\n";
   }
 }
@@ -167,11 +154,19 @@ LcmSink::LcmSink(std::shared_ptr<LcmPublisher> publisher, double flush_timeout_s
   if (!pub_) throw std::invalid_argument("LcmSink: null publisher");
 }
 
-void LcmSink::onFrame(const FrameResult& r, const RunCounters& c) { pub_->publishFrame(r, c.dropped, c.skipped); }
+// A failed write of a file:// log ends the run (the sender thread found it; the next frame or
+// the final flush reports it).
+void LcmSink::onFrame(const FrameResult& r, const RunCounters& c) {
+  if (std::string e = pub_->writeError(); !e.empty()) throw std::runtime_error(e);
+  pub_->publishFrame(r, c.dropped, c.skipped);
+}
 
 void LcmSink::onTuningEvent(const TuningEvent& e) { pub_->publishTuning(e); }
 
-void LcmSink::flush() { pub_->flush(flush_timeout_s_); }
+void LcmSink::flush() {
+  pub_->flush(flush_timeout_s_);
+  if (std::string e = pub_->writeError(); !e.empty()) throw std::runtime_error(e);
+}
 #endif
 
 }  // namespace rgbdvo

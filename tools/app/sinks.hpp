@@ -15,11 +15,17 @@ namespace rgbdvo {
 
 /// TUM trajectory (timestamp tx ty tz qx qy qz qw, camera to world), one line per processed
 /// frame, flushed per line. Frames with status kBadFrame (not processed) are not written.
+/// A failed write throws (the runtime then stops the run; see TumTrajectoryWriter).
 class TrajectorySink : public Sink {
  public:
   explicit TrajectorySink(const std::string& path);  ///< throws std::runtime_error naming the path
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void flush() override;
+  /// Poses that are in the file (whole lines, flushed).
+  uint64_t posesWritten() const { return writer_.posesWritten(); }
+  /// Flushes and closes the file (fclose checked); throws like flush().
+  void close() { writer_.close(); }
+  const std::string& path() const { return writer_.path(); }
 
  private:
   TumTrajectoryWriter writer_;
@@ -27,21 +33,23 @@ class TrajectorySink : public Sink {
 
 /// One CSV row per processed frame with every FrameResult field, the per-stage times, the
 /// VO-thread running counters and params_version; flushed per line. Tuning events and warnings
-/// go to the same file as comment lines ("# tuning ..." / "# warning ...").
+/// go to the same file as comment lines ("# tuning ..." / "# warning ..."). Every write is checked
+/// (CheckedLineWriter): a failed one throws naming the file and errno.
 class StatsCsvSink : public Sink {
  public:
   explicit StatsCsvSink(const std::string& path);  ///< throws std::runtime_error naming the path
-  ~StatsCsvSink() override;
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void onTuningEvent(const TuningEvent& e) override;
   void onWarning(const std::string& message) override;
   void flush() override;
   /// The header row (no newline).
   static std::string header();
+  /// Frame rows in the file.
+  uint64_t rowsWritten() const { return rows_; }
 
  private:
-  std::FILE* f_ = nullptr;
-  std::string path_;
+  CheckedLineWriter out_;
+  uint64_t rows_ = 0;
 };
 
 /// Prints warnings (bad frames, rejected parameters) and tuning events, one line each, to a
@@ -89,7 +97,8 @@ class TrajectoryCollector : public Sink {
 class LcmPublisher;
 /// Hands each result to an LcmPublisher (pose_t + odometry_t) and each tuning event
 /// (tuning_event_t); the publisher's own thread does the sending. flush() waits up to
-/// `flush_timeout_s` for the queue to drain.
+/// `flush_timeout_s` for the queue to drain. A failed write of a file:// log throws (from the
+/// next onFrame or from flush), which ends the run with that error.
 class LcmSink : public Sink {
  public:
   explicit LcmSink(std::shared_ptr<LcmPublisher> publisher, double flush_timeout_s = 2.0);
