@@ -285,7 +285,7 @@ TEST_CASE("TUM source: every bad list gives a one-line SourceError naming the fi
     CHECK(openError(dir.string()).find("rgb.txt:") != std::string::npos);
     fs::remove(dir / "rgb.txt");
     fs::create_directories(dir / "rgb.txt");
-    CHECK(openError(dir.string()).find("rgb.txt: not a regular file") != std::string::npos);
+    CHECK(openError(dir.string()).find("rgb.txt: is a directory") != std::string::npos);
   }
 }
 

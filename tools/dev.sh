@@ -1,9 +1,12 @@
 #!/usr/bin/env bash
 # rgbdvo developer entry point: installs what is missing (Debian bookworm, apt), builds, and
 #   demo  runs the main job on the embedded default (no camera, no download)
-#   test  runs the whole test suite
-#   build only builds
-# Usage: bash tools/dev.sh demo|test|build
+#   test      runs the whole test suite
+#   sanitize  ASan+UBSan build + every test + short fuzz runs, TSan build + the threaded tests
+#             (tools/sanitize.sh; CI runs it after `test`)
+#   fuzz      long fuzz runs: bash tools/dev.sh fuzz [SECONDS] [NAME...] (tools/fuzz.sh)
+#   build     only builds
+# Usage: bash tools/dev.sh demo|test|sanitize|fuzz|build
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
 cd "$here"
@@ -17,9 +20,13 @@ pkgs=(build-essential cmake pkg-config
       libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
       python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux)
 
+# The sanitizer and fuzz stages also need clang with its sanitizer runtimes and libFuzzer
+# (libclang-rt-14-dev is only a Recommends of clang) and llvm-symbolizer for readable reports.
+sanitize_pkgs=(clang libclang-rt-14-dev llvm-14)
+
 install_missing() {
   local missing=()
-  for p in "${pkgs[@]}"; do
+  for p in "${pkgs[@]}" "$@"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -gt 0 ]; then
@@ -53,6 +60,13 @@ case "$mode" in
     exec "$build_dir/bin/rgbdvo" demo ;;
   test)
     install_missing; build; python_env
-    ctest --test-dir "$build_dir" --output-on-failure -j "$jobs" ;;
-  *) echo "usage: bash tools/dev.sh demo|test|build" >&2; exit 2 ;;
+    ctest --test-dir "$build_dir" --output-on-failure --no-tests=error -j "$jobs" ;;
+  sanitize)
+    install_missing "${sanitize_pkgs[@]}"
+    RGBDVO_JOBS=$jobs bash tools/sanitize.sh all ;;
+  fuzz)
+    install_missing "${sanitize_pkgs[@]}"
+    shift
+    RGBDVO_JOBS=$jobs bash tools/fuzz.sh "${1:-600}" "${@:2}" ;;
+  *) echo "usage: bash tools/dev.sh demo|test|sanitize|fuzz|build" >&2; exit 2 ;;
 esac

@@ -37,6 +37,24 @@ namespace rgbdvo {
 namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 
+// .oni header: says why OpenNI2 refuses a file (it often gives no reason). The layout: magic
+// "NI10", version (4 bytes), maxTimestamp (uint64 little endian) at offset 8.
+std::string describeOniHeaderBytes(const unsigned char* h, size_t n) {
+  if (n < 4) return "the file has " + std::to_string(n) + " bytes, too short for an .oni header";
+  if (std::memcmp(h, "NI10", 4) != 0) {
+    std::string magic;
+    for (int i = 0; i < 4; ++i) magic += std::isprint(h[i]) ? static_cast<char>(h[i]) : '?';
+    return "it is not an .oni recording (magic '" + magic + "', expected 'NI10')";
+  }
+  if (n < 20) return "its header is truncated (" + std::to_string(n) + " of 20 bytes)";
+  uint64_t max_ts = 0;
+  std::memcpy(&max_ts, h + 8, sizeof(max_ts));
+  const std::string version = std::to_string(h[4]) + "." + std::to_string(h[5]) + "." + std::to_string(h[6]) + "." + std::to_string(h[7]);
+  if (max_ts == 0) return "the recording is empty (header version " + version + ", maxTimestamp 0: no frames were recorded)";
+  return "header version " + version + ", maxTimestamp " + std::to_string(max_ts) + " us";
+}
+
+
 namespace {
 
 constexpr int kFirstFrameTimeoutMs = 5000;  // Kinect/Xtion take 1-3 s to deliver the first frame
@@ -236,19 +254,7 @@ std::string describeOniHeader(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   unsigned char h[24] = {0};
   in.read(reinterpret_cast<char*>(h), sizeof(h));
-  const auto n = in.gcount();
-  if (n < 4) return "the file has " + std::to_string(n) + " bytes, too short for an .oni header";
-  if (std::memcmp(h, "NI10", 4) != 0) {
-    std::string magic;
-    for (int i = 0; i < 4; ++i) magic += std::isprint(h[i]) ? static_cast<char>(h[i]) : '?';
-    return "it is not an .oni recording (magic '" + magic + "', expected 'NI10')";
-  }
-  if (n < 20) return "its header is truncated (" + std::to_string(n) + " of 20 bytes)";
-  uint64_t max_ts = 0;
-  std::memcpy(&max_ts, h + 8, sizeof(max_ts));
-  const std::string version = std::to_string(h[4]) + "." + std::to_string(h[5]) + "." + std::to_string(h[6]) + "." + std::to_string(h[7]);
-  if (max_ts == 0) return "the recording is empty (header version " + version + ", maxTimestamp 0: no frames were recorded)";
-  return "header version " + version + ", maxTimestamp " + std::to_string(max_ts) + " us";
+  return describeOniHeaderBytes(h, static_cast<size_t>(in.gcount()));
 }
 
 // ---------------------------------------------------------------------------------------------

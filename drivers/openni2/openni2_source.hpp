@@ -42,6 +42,11 @@ namespace rgbdvo {
 /// modes it has), an unreadable or empty recording.
 std::unique_ptr<FrameSource> makeOpenni2Source(const std::string& arg, const SourceOptions& opt);
 
+/// What the first `n` bytes of an .oni file say (magic, version, maxTimestamp), one line, for
+/// the error when OpenNI2 refuses a file: "it is not an .oni recording (magic '...')", "the
+/// recording is empty ...", "header version 1.0.0.0, maxTimestamp N us". Reads at most 20 bytes.
+std::string describeOniHeaderBytes(const unsigned char* header, size_t n);
+
 /// Folder(s) the loaded libOpenNI2 takes drivers from (OpenNI2/Drivers beside the library, or
 /// the Repository= of its OpenNI.ini).
 std::vector<std::string> openni2DriverFolders();

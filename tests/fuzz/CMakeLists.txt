@@ -1,0 +1,35 @@
+# libFuzzer harnesses (clang only): -DRGBDVO_BUILD_FUZZERS=ON with CMAKE_CXX_COMPILER=clang++.
+# tools/fuzz.sh builds them (with ASan + UBSan), makes their seed corpora at run time and runs
+# them; see README.md here. The libraries they exercise get coverage instrumentation
+# (-fsanitize=fuzzer-no-link) so that libFuzzer sees their branches.
+option(RGBDVO_BUILD_FUZZERS "Build the libFuzzer harnesses in tests/fuzz (needs clang)" OFF)
+if(NOT RGBDVO_BUILD_FUZZERS)
+  return()
+endif()
+if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+  message(FATAL_ERROR "RGBDVO_BUILD_FUZZERS needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++")
+endif()
+
+foreach(lib rgbdvo_core rgbdvo_config rgbdvo_drivers rgbdvo_lcm)
+  if(TARGET ${lib})
+    target_compile_options(${lib} PRIVATE -fsanitize=fuzzer-no-link)
+  endif()
+endforeach()
+
+set(fuzzers fuzz_tum_lists fuzz_yaml_config)
+if(RGBDVO_WITH_OPENNI2)
+  list(APPEND fuzzers fuzz_oni_header)
+endif()
+if(TARGET rgbdvo_lcm)
+  list(APPEND fuzzers fuzz_lcm_decode)
+endif()
+foreach(name ${fuzzers})
+  add_executable(${name} ${name}.cpp)
+  target_compile_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_options(${name} PRIVATE -fsanitize=fuzzer)
+  target_link_libraries(${name} PRIVATE rgbdvo_drivers rgbdvo_config rgbdvo_core)
+endforeach()
+if(TARGET fuzz_lcm_decode)
+  target_link_libraries(fuzz_lcm_decode PRIVATE rgbdvo_lcm)
+endif()
+add_custom_target(fuzzers DEPENDS ${fuzzers})

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Sanitizer stage of CI (tools/dev.sh sanitize runs it; so does .ci/run after the test command):
+#   asan   clang, -fsanitize=address,undefined,float-cast-overflow (UB is fatal), the libraries,
+#          every test and the fuzz harnesses (no benchmarks) in build-asan/; runs the whole ctest
+#          suite, then test_lcm 10 times more (its dispatch once failed only under ASan), then
+#          each fuzz harness for RGBDVO_FUZZ_SECONDS (default 30 s).
+#   tsan   clang, -fsanitize=thread, in build-tsan/: the runtime, LCM and on-line tuner tests.
+# Usage: bash tools/sanitize.sh [asan|tsan|all|configure-asan|configure-tsan]   (default all)
+# Third-party reports are suppressed by name in tools/sanitize/*.supp (never by turning a
+# sanitizer off); each stage prints its wall time and a one-line summary.
+set -euo pipefail
+here=$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)
+cd "$here"
+mode=${1:-all}
+jobs=${RGBDVO_JOBS:-2}
+supp=$here/tools/sanitize
+export RGBDVO_DATA=${RGBDVO_DATA:-$here/../shared/data}
+
+common=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=None -DRGBDVO_BUILD_BENCH=OFF)
+configure_asan() {
+  cmake -S . -B build-asan "${common[@]}" -DRGBDVO_BUILD_FUZZERS=ON \
+    -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=undefined,float-cast-overflow" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
+}
+configure_tsan() {
+  cmake -S . -B build-tsan "${common[@]}" \
+    -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer -fsanitize=thread" \
+    -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
+}
+
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1:strict_string_checks=1"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
+export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
+export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+
+stamp() { date +%s; }
+asan() {
+  local t0 t1 t2 t3
+  t0=$(stamp)
+  configure_asan
+  cmake --build build-asan -j "$jobs" >/dev/null
+  t1=$(stamp)
+  echo "sanitize asan: build $((t1 - t0)) s"
+  ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" | tail -n 4
+  t2=$(stamp)
+  echo "sanitize asan: ctest $((t2 - t1)) s"
+  local ok=0
+  for i in $(seq 10); do
+    ctest --test-dir build-asan --no-tests=error -j "$jobs" -R '^test_lcm: ' >/dev/null && ok=$((ok + 1))
+  done
+  echo "sanitize asan: test_lcm passed $ok of 10 repeated runs"
+  [ "$ok" -eq 10 ]
+  t3=$(stamp)
+  echo "sanitize asan: test_lcm x10 $((t3 - t2)) s"
+  RGBDVO_FUZZ_BUILD_DIR=build-asan bash tools/fuzz.sh "${RGBDVO_FUZZ_SECONDS:-30}"
+  echo "sanitize asan: fuzz $(( $(stamp) - t3 )) s"
+}
+tsan() {
+  local t0 t1
+  t0=$(stamp)
+  configure_tsan
+  cmake --build build-tsan -j "$jobs" --target test_runtime test_lcm test_online_tuner rgbdvo >/dev/null
+  t1=$(stamp)
+  echo "sanitize tsan: build $((t1 - t0)) s"
+  ctest --test-dir build-tsan --output-on-failure --no-tests=error -j "$jobs" -R '^(test_runtime|test_lcm|test_online_tuner): ' | tail -n 4
+  echo "sanitize tsan: ctest $(( $(stamp) - t1 )) s"
+}
+
+case "$mode" in
+  configure-asan) configure_asan ;;
+  configure-tsan) configure_tsan ;;
+  asan) asan ;;
+  tsan) tsan ;;
+  all) asan; tsan ;;
+  *) echo "usage: bash tools/sanitize.sh [asan|tsan|all]" >&2; exit 2 ;;
+esac
