@@ -41,7 +41,7 @@ static int demoCommand(const std::vector<std::string>& argv) {
   }
   cli::Args a(argv, {}, {"source", "frames", "params", "trajectory"});
   const std::string spec = a.get("source", "synth:textured");
-  const long long frames = a.getInt("frames", 300);
+  const long long frames = a.getInt("frames", 300, 1, 10000000);
   if (frames < 1) throw cli::UsageError("--frames = " + std::to_string(frames) + ": expected >= 1");
   const VoParams params = resolveParams(a.get("params", "op2"));
 

@@ -10,6 +10,7 @@
 #include <cstdio>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 using namespace rgbdvo;
@@ -100,7 +101,7 @@ static int listenCommand(const std::vector<std::string>& argv) {
     if (parts.size() > 1 && !parts[1].empty()) ch.odometry = parts[1];
     if (parts.size() > 2 && !parts[2].empty()) ch.tuning = parts[2];
   }
-  const long long count = a.getInt("count", 0);
+  const long long count = a.getInt("count", 0, 0, std::numeric_limits<long long>::max());
   const double duration = a.getDouble("duration", 0);
   if (count < 0) throw cli::UsageError("--count = " + std::to_string(count) + ": expected >= 0");
   if (duration < 0) throw cli::UsageError("--duration = " + a.get("duration") + ": expected >= 0");

@@ -27,7 +27,7 @@ int run(const std::vector<std::string>& argv) {
   if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional().front() + "'");
   const std::string source = args.get("source", "openni2:");
   const std::string out = args.require("out");
-  const long long frames = args.getInt("frames", 300);
+  const long long frames = args.getInt("frames", 300, 1, 10000000);
   if (frames <= 0 || frames > 10000000) throw cli::UsageError("--frames = " + std::to_string(frames) + ": must be in [1, 10000000]");
   const int got = recordOni(source, out, static_cast<int>(frames), args.flag("lossy-color"));
   std::cout << "recorded " << got << " frame pairs from " << source << " to " << out << "\n";

@@ -53,7 +53,7 @@ int run(const std::vector<std::string>& argv) {
   }
   const std::string out = a.require("out");
   synth::SequenceOptions o;
-  const long long frames = a.getInt("frames", 0), seed = a.getInt("seed", 0), threads = a.getInt("threads", 0);
+  const long long frames = a.getInt("frames", 0, 0, 10000000), seed = a.getInt("seed", 0), threads = a.getInt("threads", 0, 0, 256);
   if (frames < 0 || frames > 1000000) throw cli::UsageError("--frames " + std::to_string(frames) + ": expected 1..1000000");
   if (a.has("frames") && frames == 0) throw cli::UsageError("--frames 0: expected at least 1");
   if (seed < 0) throw cli::UsageError("--seed " + std::to_string(seed) + ": expected a non-negative integer");

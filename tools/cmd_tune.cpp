@@ -1,5 +1,6 @@
 // rgbdvo tune: off-line parameter search (PSO, ecological EA, random search) against ground truth.
 #include "config/config.hpp"
+#include "core/text.hpp"
 #include "tools/app/cli.hpp"
 #include "tuner/eval_cache.hpp"
 #include "tuner/objective.hpp"
@@ -15,12 +16,21 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <limits>
 #include <sstream>
 
 using namespace rgbdvo;
 namespace fs = std::filesystem;
 
 namespace {
+
+// A whole text file, every line written and checked (CheckedLineWriter).
+void writeTextFile(const fs::path& path, const std::string& text) {
+  CheckedLineWriter w(path.string(), "tuning output");
+  std::istringstream is(text);
+  for (std::string line; std::getline(is, line);) w.writeLine(line);
+  w.close();
+}
 
 const char* kHelp = R"(usage: rgbdvo tune --sequence DIR [--sequence DIR ...] --out DIR [options]
 
@@ -106,19 +116,19 @@ int tuneCommand(const std::vector<std::string>& argv) {
   } catch (const std::invalid_argument& e) {
     throw cli::UsageError(std::string("--objective: ") + e.what());
   }
-  oo.rpe_delta_frames = static_cast<int>(a.getInt("rpe-frames", 0));
+  oo.rpe_delta_frames = static_cast<int>(a.getInt("rpe-frames", 0, 0, 100000));
   if (oo.rpe_delta_frames < 0) throw cli::UsageError("--rpe-frames must be >= 1");
-  const int threads = static_cast<int>(a.getInt("threads", 2));
+  const int threads = static_cast<int>(a.getInt("threads", 2, 1, 256));
   if (threads < 1) throw cli::UsageError("--threads = " + std::to_string(threads) + ": expected >= 1");
-  const long long seed = a.getInt("seed", 1);
+  const long long seed = a.getInt("seed", 1, 0, std::numeric_limits<long long>::max());
   if (seed < 0) throw cli::UsageError("--seed must be >= 0");
-  const int n_seeds = static_cast<int>(a.getInt("seeds", 1));
+  const int n_seeds = static_cast<int>(a.getInt("seeds", 1, 1, 1000));
   if (n_seeds < 1) throw cli::UsageError("--seeds = " + std::to_string(n_seeds) + ": expected >= 1");
-  const int particles = static_cast<int>(a.getInt("particles", 40));
+  const int particles = static_cast<int>(a.getInt("particles", 40, 2, 100000));
   if (particles < 2) throw cli::UsageError("--particles = " + std::to_string(particles) + ": expected >= 2");
-  const int iterations = static_cast<int>(a.getInt("iterations", 20));
+  const int iterations = static_cast<int>(a.getInt("iterations", 20, 0, 1000000));
   if (iterations < 0) throw cli::UsageError("--iterations must be >= 0");
-  const int report_seeds = static_cast<int>(a.getInt("report-seeds", 8));
+  const int report_seeds = static_cast<int>(a.getInt("report-seeds", 8, 0, 1000));
   const double tau_lo = a.getDouble("tau-lo", kTuneTauLo), tau_hi = a.getDouble("tau-hi", kTuneTauHi);
   if (!(tau_lo > 0 && tau_lo < tau_hi)) throw cli::UsageError("--tau-lo/--tau-hi: expected 0 < lo < hi");
   oo.use_cache = !a.flag("no-cache");
@@ -154,38 +164,45 @@ int tuneCommand(const std::vector<std::string>& argv) {
   VoObjective objective(caches, oo);
   PoolObjective batch(makeVoFitness(objective, space, base), &pool);
 
-  // Every evaluation, as it is recorded per iteration.
-  std::ofstream evals(out / "evaluations.csv");
-  if (!evals) throw std::runtime_error((out / "evaluations.csv").string() + ": cannot write");
-  evals << "iteration,particle";
-  for (const auto& d : space.dimensions()) evals << "," << d.spec->name;
-  for (int d = 0; d < space.dims(); ++d) evals << ",x" << d;
-  evals << ",fitness,seconds,evaluated,error\n";
-  std::ofstream iters(out / "iterations.csv");
-  iters << "iteration,evaluations,best_fitness,elapsed_s";
-  for (const auto& d : space.dimensions()) iters << ",best_" << d.spec->name;
-  iters << "\n";
+  // Every evaluation, as it is recorded per iteration. Every write is checked: a full disk ends
+  // the run (exit 1) naming the file, and each file keeps whole lines only.
+  CheckedLineWriter evals((out / "evaluations.csv").string(), "tuning output");
+  {
+    std::ostringstream h;
+    h << "iteration,particle";
+    for (const auto& d : space.dimensions()) h << "," << d.spec->name;
+    for (int d = 0; d < space.dims(); ++d) h << ",x" << d;
+    h << ",fitness,seconds,evaluated,error";
+    evals.writeLine(h.str());
+  }
+  CheckedLineWriter iters((out / "iterations.csv").string(), "tuning output");
+  {
+    std::ostringstream h;
+    h << "iteration,evaluations,best_fitness,elapsed_s";
+    for (const auto& d : space.dimensions()) h << ",best_" << d.spec->name;
+    iters.writeLine(h.str());
+  }
 
   CommonOptions common;
   common.seed = static_cast<uint64_t>(seed);
   common.max_iterations = iterations;
-  common.stall_iterations = static_cast<int>(a.getInt("stall", 5));
+  common.stall_iterations = static_cast<int>(a.getInt("stall", 5, 0, 1000000));
   if (a.has("target")) common.target_fitness = a.getDouble("target", 0);
-  common.budget.max_evaluations = static_cast<int>(a.getInt("max-evals", 0));
+  common.budget.max_evaluations = static_cast<int>(a.getInt("max-evals", 0, 0, std::numeric_limits<int>::max()));
   common.budget.max_seconds = a.getDouble("budget-s", 0);
   common.on_iteration = [&](const IterationInfo& info) {
     for (const auto& e : *info.batch) {
-      evals << e.iteration << "," << e.index;
-      for (int d = 0; d < space.dims(); ++d) evals << "," << fmt(space.toValue(d, e.x[d]), 9);
-      for (int d = 0; d < space.dims(); ++d) evals << "," << fmt(e.x[d], 9);
-      evals << "," << fmt(e.fitness, 9) << "," << fmt(e.seconds, 4) << "," << (e.evaluated ? 1 : 0) << ","
-            << csvEscape(e.error) << "\n";
+      std::ostringstream row;
+      row << e.iteration << "," << e.index;
+      for (int d = 0; d < space.dims(); ++d) row << "," << fmt(space.toValue(d, e.x[d]), 9);
+      for (int d = 0; d < space.dims(); ++d) row << "," << fmt(e.x[d], 9);
+      row << "," << fmt(e.fitness, 9) << "," << fmt(e.seconds, 4) << "," << (e.evaluated ? 1 : 0) << "," << csvEscape(e.error);
+      evals.writeLine(row.str());
     }
-    evals.flush();
-    iters << info.iteration << "," << info.evaluations << "," << fmt(info.best_fitness, 9) << "," << fmt(info.elapsed_s, 4);
-    for (int d = 0; d < space.dims(); ++d) iters << "," << fmt(space.toValue(d, info.best_x[d]), 9);
-    iters << "\n";
-    iters.flush();
+    std::ostringstream row;
+    row << info.iteration << "," << info.evaluations << "," << fmt(info.best_fitness, 9) << "," << fmt(info.elapsed_s, 4);
+    for (int d = 0; d < space.dims(); ++d) row << "," << fmt(space.toValue(d, info.best_x[d]), 9);
+    iters.writeLine(row.str());
     if (!quiet) {
       const double per_iter = info.elapsed_s / (info.iteration + 1);
       const double left = per_iter * std::max(0, iterations - info.iteration);
@@ -200,15 +217,17 @@ int tuneCommand(const std::vector<std::string>& argv) {
     throw std::runtime_error("no candidate could be scored (every VO run failed); see " + (out / "evaluations.csv").string());
 
   VoParams best = space.apply(base, r.best_x);
+  evals.close();
+  iters.close();
   {
-    std::ofstream y(out / "best.yaml");
+    std::ostringstream y;
     y << "# rgbdvo tune: method " << method << ", objective " << toString(oo.metric) << ", params " << strategy
       << ", base " << base_name << ", seed " << seed << ", VO seeds 1.." << n_seeds << "\n";
     for (const auto& d : dirs) y << "# sequence " << d << "\n";
     y << "# best fitness " << fmt(r.best_fitness, 9) << " m after " << r.evaluations << " evaluations, "
       << r.iterations << " iterations (" << toString(r.stop) << ")\n";
     y << toYaml(best);
-    if (!y) throw std::runtime_error((out / "best.yaml").string() + ": cannot write");
+    writeTextFile(out / "best.yaml", y.str());
   }
 
   std::ostringstream sum;
@@ -245,10 +264,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
       sum << "  " << spreadLine(set.first, spreadOf(v)) << "\n";
     }
   }
-  {
-    std::ofstream s(out / "summary.txt");
-    s << sum.str();
-  }
+  writeTextFile(out / "summary.txt", sum.str());
   std::cout << sum.str();
 
   if (!a.flag("no-plot")) {

@@ -15,7 +15,7 @@
 // poses and log events against frames processed.
 //
 // Phases after the soak (each --phase-s, default 60 s), same loop:
-//   slow-subscriber  the memq subscriber sleeps --slow-ms (default 50) per message, slower than
+//   slow-subscriber  the memq subscriber sleeps --slow-ms (default 200) per message, slower than
 //                    the messages arrive: what it costs the VO, what the publisher drops, RSS.
 //   stalled-source   the source delivers nothing for --stall-s (default 20) in the middle: the
 //                    run must carry on afterwards with no frame lost and no drop.
@@ -152,7 +152,7 @@ struct Subscriber {
 
 struct Options {
   double minutes = 30, fps = 10, sample_s = 60, phase_s = 60, stall_s = 20;
-  int slow_ms = 50;
+  int slow_ms = 200;
   std::string scenario = "low-texture";
   int first = 120, count = 100;
   std::string out;
