@@ -46,7 +46,7 @@ asan() {
   echo "sanitize asan: ctest $((t2 - t1)) s"
   local ok=0
   for i in $(seq 10); do
-    ctest --test-dir build-asan --no-tests=error -j "$jobs" -R '^test_lcm: ' >/dev/null && ok=$((ok + 1))
+    ctest --test-dir build-asan --no-tests=error -j "$jobs" -R '^test_lcm:' >/dev/null && ok=$((ok + 1))
   done
   echo "sanitize asan: test_lcm passed $ok of 10 repeated runs"
   [ "$ok" -eq 10 ]
@@ -62,7 +62,7 @@ tsan() {
   cmake --build build-tsan -j "$jobs" --target test_runtime test_lcm test_online_tuner rgbdvo >/dev/null
   t1=$(stamp)
   echo "sanitize tsan: build $((t1 - t0)) s"
-  ctest --test-dir build-tsan --output-on-failure --no-tests=error -j "$jobs" -R '^(test_runtime|test_lcm|test_online_tuner): ' | tail -n 4
+  ctest --test-dir build-tsan --output-on-failure --no-tests=error -j "$jobs" -R '^(test_runtime|test_lcm|test_online_tuner):' | tail -n 4
   echo "sanitize tsan: ctest $(( $(stamp) - t1 )) s"
 }
 

@@ -48,7 +48,7 @@ extern "C" int LLVMFuzzerInitialize(int*, char***) {
   t.extra_new = {3, 90};
   t.message = "applied";
   rgbdvo::tuning_event_t empty{};
-  fuzz::maybeWriteSeeds({std::string(1, '\0') + encoded(p), std::string(1, '\1') + encoded(o), std::string(1, '\2') + encoded(t),
+  rgbdvo::fuzz::maybeWriteSeeds({std::string(1, '\0') + encoded(p), std::string(1, '\1') + encoded(o), std::string(1, '\2') + encoded(t),
                          std::string(1, '\2') + encoded(empty), std::string(1, '\1'), std::string(1, '\2') + std::string(8, '\xff')});
   return 0;
 }

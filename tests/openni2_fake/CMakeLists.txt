@@ -37,8 +37,11 @@ target_include_directories(RgbdvoFakeDevice PRIVATE ${OPENNI2_INCLUDE_DIR})
 target_link_libraries(RgbdvoFakeDevice PRIVATE rgbdvo_fake_scene Threads::Threads)
 set_target_properties(RgbdvoFakeDevice PROPERTIES PREFIX "lib" SUFFIX ".so.0"
   LIBRARY_OUTPUT_DIRECTORY ${fake_drivers})
-# A symbol left undefined would only show as OpenNI2 silently skipping the driver.
-target_link_options(RgbdvoFakeDevice PRIVATE -Wl,--no-undefined)
+# A symbol left undefined would only show as OpenNI2 silently skipping the driver. (Not in a
+# sanitizer build: the module then takes the sanitizer runtime from the test executable.)
+if(NOT CMAKE_CXX_FLAGS MATCHES "-fsanitize=")
+  target_link_options(RgbdvoFakeDevice PRIVATE -Wl,--no-undefined)
+endif()
 
 # With the synthetic bench in the tree (drivers/synth_*), the device can serve its scenarios
 # (RGBDVO_FAKE_SCENARIO). Its sources are compiled into the module again, position-independent,
