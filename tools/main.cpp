@@ -1,4 +1,6 @@
 // rgbdvo: the one executable. Subcommands live in tools/cmd_*.cpp and register themselves.
+#include "config/config.hpp"
+#include "core/text.hpp"
 #include "rgbdvo/version.hpp"
 #include "tools/app/cli.hpp"
 #include "tools/app/log.hpp"
@@ -69,12 +71,19 @@ int main(int argc, char** argv) {
     log::debug("rgbdvo " + std::string(kVersion) + " " + name);
     return it->second.run(rest);
   } catch (const cli::UsageError& e) {
-    std::cerr << "rgbdvo " << name << ": " << e.what() << "\n";
-    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + e.what());
+    const std::string msg = escapeForMessage(e.what(), 1000);
+    std::cerr << "rgbdvo " << name << ": " << msg << "\n";
+    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + msg);
+    return 2;
+  } catch (const ConfigError& e) {  // a settings file the user gave: a usage error too
+    const std::string msg = escapeForMessage(e.what(), 1000);
+    std::cerr << "rgbdvo " << name << ": " << msg << "\n";
+    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + msg);
     return 2;
   } catch (const std::exception& e) {
-    std::cerr << "rgbdvo " << name << ": error: " << e.what() << "\n";
-    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": error: " + e.what());
+    const std::string msg = escapeForMessage(e.what(), 1000);
+    std::cerr << "rgbdvo " << name << ": error: " << msg << "\n";
+    log::fileOnly(log::Level::kError, "rgbdvo " + name + ": error: " + msg);
     return 1;
   }
 }
