@@ -196,7 +196,8 @@ CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
     else if (key == "cx") c.cx = asNumber(path, "camera.cx", kv.second);
     else if (key == "cy") c.cy = asNumber(path, "camera.cy", kv.second);
     else if (key == "depth_scale") c.depth_scale = asNumber(path, "camera.depth_scale", kv.second);
-    else throw ConfigError(where(path, kv.first) + ": unknown camera key " + shown(key) + " (known: preset, fx, fy, cx, cy, width, height, depth_scale, distortion)");
+    else if (key == "rolling_shutter_ms") c.rolling_shutter_ms = asNumber(path, "camera.rolling_shutter_ms", kv.second);
+    else throw ConfigError(where(path, kv.first) + ": unknown camera key " + shown(key) + " (known: preset, fx, fy, cx, cy, width, height, depth_scale, rolling_shutter_ms, distortion)");
   }
   if (std::string err = c.validate(); !err.empty()) throw ConfigError(path + ": " + err);
   return c;

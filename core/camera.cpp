@@ -22,6 +22,8 @@ std::string CameraIntrinsics::validate() const {
   else if (height <= 0 || height > kMaxImageSide) os << "camera.height = " << height << ": must be in [1, " << kMaxImageSide << "]";
   else if (!(cx >= 0 && cx < width)) os << "camera.cx = " << cx << ": must be in [0, width)";
   else if (!(cy >= 0 && cy < height)) os << "camera.cy = " << cy << ": must be in [0, height)";
+  else if (!(rolling_shutter_ms >= 0 && rolling_shutter_ms <= 100))
+    os << "camera.rolling_shutter_ms = " << rolling_shutter_ms << ": must be a finite time in [0, 100] ms";
   else if (!(depth_scale >= 1 && depth_scale <= 1e6))
     os << "camera.depth_scale = " << depth_scale << ": must be a finite number in [1, 1000000] (raw units per metre)";
   else

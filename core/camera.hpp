@@ -27,6 +27,11 @@ struct CameraIntrinsics {
   /// OpenCV radial-tangential distortion k1 k2 p1 p2 k3; all zero means none. rgbdvo applies it
   /// only to keypoint coordinates before back-projection (the images are not rectified).
   std::array<double, 5> distortion{{0, 0, 0, 0, 0}};
+  /// Colour rolling-shutter readout time, ms: row v is exposed at utime + readout (v/height - 1/2);
+  /// 0 = global shutter. The default is the Kinect v1 / Xtion colour camera's (TUM fr1: best ATE
+  /// at 15-25 ms); the synthetic bench renders a global shutter. The keyframe method moves each
+  /// keypoint to the frame's time with its motion prior.
+  double rolling_shutter_ms = 15.0;
 
   bool hasDistortion() const;
 

@@ -213,7 +213,7 @@ std::vector<Eigen::Matrix3d> Odometry::covariances(const FrameFeatures& f) const
 }
 
 void Odometry::syncDepth(FrameFeatures& f) const {
-  const double readout_us = params_.rolling_shutter_ms * 1e3;
+  const double readout_us = cam_.rolling_shutter_ms * 1e3;
   const bool offset = params_.depth_sync && f.depth_utime != 0 && f.depth_utime != f.utime;
   if ((!offset && readout_us <= 0) || velocity_dt_us_ <= 0) return;
   // velocity_ maps a frame's points into the frame before it, so scaleMotion(velocity_, s) maps
@@ -413,7 +413,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
 
   // The points were synchronised with the predicted velocity; with the estimated one they move
   // a little: synchronise again and refine once more.
-  if (prev_ && cur.utime > prev_->f.utime && (p.rolling_shutter_ms > 0 || (p.depth_sync && cur.depth_utime != 0))) {
+  if (prev_ && cur.utime > prev_->f.utime && (cam_.rolling_shutter_ms > 0 || (p.depth_sync && cur.depth_utime != 0))) {
     const Eigen::Isometry3d v_saved = velocity_;
     const int64_t dt_saved = velocity_dt_us_;
     velocity_ = prev_->T_world.inverse() * (used->T_world * e.T_ref_cur);

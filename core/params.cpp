@@ -38,7 +38,6 @@ const std::vector<ParamSpec>& paramTable() {
       {"pixel_noise_px", "px", 0.05, 20.0, &VoParams::pixel_noise_px, "keyframe method: keypoint localisation noise at the finest scale", false},
       {"motion_prior", "", 0, 1, &VoParams::motion_prior, "keyframe method: 1 = constant-velocity prior (hypothesis + bridge over failed frames)", false},
       {"depth_sync", "", 0, 1, &VoParams::depth_sync, "keyframe method: 1 = move keypoint depth to the colour image's capture time (unsynchronised streams)", false},
-      {"rolling_shutter_ms", "ms", 0.0, 100.0, &VoParams::rolling_shutter_ms, "keyframe method: colour rolling-shutter readout time (0 = global shutter)", false},
   };
   return k;
 }

@@ -67,11 +67,6 @@ struct VoParams {
   /// (the keypoint's pixel is the colour image's) with the constant-velocity motion; matters
   /// where the streams are not synchronised (Kinect v1 / TUM fr1: offsets of +-15 ms).
   int depth_sync = 1;
-  /// Colour camera rolling-shutter readout time, ms (0 = global shutter): each keypoint is moved
-  /// from its row's exposure time to the frame's with the constant-velocity motion. The default
-  /// fits the Kinect v1 / Xtion colour cameras (TUM fr1: best ATE at 15-25 ms); the synthetic
-  /// bench renders a global shutter (0 is its exact value).
-  double rolling_shutter_ms = 15.0;
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

@@ -32,8 +32,16 @@ const SequenceOptions& checked(const SequenceOptions& o) {
 }
 }  // namespace
 
+namespace {
+// The renderer exposes every row at the frame's time.
+CameraIntrinsics globalShutter(CameraIntrinsics c) {
+  c.rolling_shutter_ms = 0;
+  return c;
+}
+}  // namespace
+
 Sequence::Sequence(const std::string& name, const SequenceOptions& opt)
-    : scenario_(name, checked(opt).seed), opt_(opt), scene_(scenario_.buildScene()), rays_(opt.camera) {
+    : scenario_(name, checked(opt).seed), opt_(opt), scene_(scenario_.buildScene()), rays_(globalShutter(opt.camera)) {
   frames_ = opt.frames > 0 ? opt.frames : scenario_.info().default_frames;
   threads_ = opt.threads > 0 ? opt.threads : static_cast<int>(std::max(1u, std::min(2u, std::thread::hardware_concurrency())));
   blur_ms_ = opt.motion_blur_ms >= 0 ? opt.motion_blur_ms : scenario_.info().motion_blur_ms;
@@ -159,7 +167,7 @@ void writeTumFolder(const Sequence& seq, const std::string& dir_s, const std::fu
   cam.precision(10);
   cam << "# camera of the synthetic sequence (rgbdvo synth); read by loadCameraFile\ncamera:\n"
       << "  fx: " << c.fx << "\n  fy: " << c.fy << "\n  cx: " << c.cx << "\n  cy: " << c.cy << "\n  width: " << c.width << "\n  height: " << c.height
-      << "\n  depth_scale: " << c.depth_scale << "\n";
+      << "\n  depth_scale: " << c.depth_scale << "\n  rolling_shutter_ms: " << c.rolling_shutter_ms << "\n";
   if (c.hasDistortion())
     cam << "  distortion: [" << c.distortion[0] << ", " << c.distortion[1] << ", " << c.distortion[2] << ", " << c.distortion[3] << ", " << c.distortion[4] << "]\n";
   writeText(dir / "camera.yaml", cam.str());
