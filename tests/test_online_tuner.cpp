@@ -578,6 +578,9 @@ TEST_CASE("When no threshold recovers the demanding frames, the job keeps the pa
 
 TEST_CASE("When the scene is rich again, a restore check brings back the off-line parameters", "[online]") {
   DirectLoop L;
+  // The survivor counts below are the paper method's (every frame its own reference); the
+  // keyframe method's refined inliers against an older keyframe run lower on these frames.
+  L.offline.method = static_cast<int>(VoMethod::kPaper);
   L.stream.dark_from = 3;  // low texture on frames 3..9, then textured again
   L.stream.dark_to = 10;
   L.opt.fitness.target_survivors = 100;  // the off-line tau_A keeps ~118 on the textured frames
