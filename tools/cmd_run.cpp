@@ -38,8 +38,8 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
 
   --source SPEC        tum:DIR | synth:NAME | openni2: | openni2:URI | openni2:FILE.oni
   --config FILE        run configuration (see config/rgbdvo.yaml); options below override it
-  --params P           keyframe | manual | op1 | op2 | FILE (YAML parameter file); default:
-                       %DEFAULT_PARAMS%; the paper's sets manual/op1/op2 select method paper
+  --params P           keyframe | manual | op1 | op2 | FILE (YAML parameter file)
+                       (default: %DEFAULT_PARAMS%); the paper's sets select method paper
   --method M           keyframe (frame-to-keyframe MSAC + motion prior + noise-weighted
                        refinement) | paper (the paper's frame-to-frame two-loop RANSAC)
   --trajectory OUT     TUM trajectory, written and flushed line by line (required)
