@@ -168,6 +168,11 @@ lcm::LCM& LcmBus::lcm() {
   return *lcm_;
 }
 
+int LcmBus::handle(int timeout_ms) {
+  std::lock_guard<std::recursive_mutex> lk(dispatch_mu_);
+  return lcm().handleTimeout(timeout_ms);
+}
+
 namespace {
 void putBigEndian(std::string& out, uint64_t v, int bytes) {
   for (int i = bytes - 1; i >= 0; --i) out.push_back(static_cast<char>((v >> (8 * i)) & 0xff));
@@ -532,16 +537,19 @@ LcmListener::LcmListener(std::shared_ptr<LcmBus> bus, LcmChannels channels, bool
   // Exact channel names: LCM subscribes by regex, so escape nothing fancy; our names are
   // UPPER_SNAKE. Anchor them so RGBDVO_POSE does not also match RGBDVO_POSE_2.
   auto anchored = [](const std::string& c) { return "^" + c + "$"; };
+  std::lock_guard<std::recursive_mutex> lk(impl_->bus->dispatchMutex());
   impl_->subs.push_back(l.subscribe(anchored(impl_->channels.pose), &Impl::onPose, impl_.get()));
   impl_->subs.push_back(l.subscribe(anchored(impl_->channels.odometry), &Impl::onOdometry, impl_.get()));
   impl_->subs.push_back(l.subscribe(anchored(impl_->channels.tuning), &Impl::onTuning, impl_.get()));
 }
 
 LcmListener::~LcmListener() {
+  // Waits for a dispatch in flight on another thread (see LcmBus::handle).
+  std::lock_guard<std::recursive_mutex> lk(impl_->bus->dispatchMutex());
   for (lcm::Subscription* s : impl_->subs) impl_->bus->lcm().unsubscribe(s);
 }
 
-int LcmListener::handle(int timeout_ms) { return impl_->bus->lcm().handleTimeout(timeout_ms); }
+int LcmListener::handle(int timeout_ms) { return impl_->bus->handle(timeout_ms); }
 
 ListenerStats LcmListener::stats() const {
   std::lock_guard<std::mutex> lk(impl_->mu);

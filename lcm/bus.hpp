@@ -18,6 +18,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -67,6 +68,16 @@ class LcmBus {
   /// The underlying instance (include <lcm/lcm-cpp.hpp> to use it).
   lcm::LCM& lcm();
 
+  /// Dispatches for at most `timeout_ms` (lcm handleTimeout) while holding the bus's dispatch
+  /// lock. liblcm 1.3.1 frees or compacts a subscription list that lcm_dispatch_handlers is still
+  /// walking when a subscription is removed (or added) from another thread during a dispatch
+  /// (fixed upstream after 1.3.1; see lcm/README.md): LcmListener
+  /// subscribes and unsubscribes under the same lock, so no dispatch is ever in flight then.
+  int handle(int timeout_ms);
+  /// The lock handle() holds; hold it to subscribe or unsubscribe on a bus that another thread
+  /// may be dispatching.
+  std::recursive_mutex& dispatchMutex() { return dispatch_mu_; }
+
   /// Log writer only: appends one event (timestamp now) and flushes it. Returns "" on success,
   /// else "LCM log 'PATH': write failed: <errno text>"; after a failure the torn event is cut off
   /// and every later call fails with the same message.
@@ -79,6 +90,7 @@ class LcmBus {
   std::unique_ptr<lcm::LCM> lcm_;
   std::string url_, provider_;
   bool log_reader_ = false;
+  std::recursive_mutex dispatch_mu_;
   bool log_writer_ = false;
   std::FILE* log_file_ = nullptr;
   std::string log_path_, log_error_;

@@ -41,18 +41,29 @@ asan() {
   cmake --build build-asan -j "$jobs" >/dev/null
   t1=$(stamp)
   echo "sanitize asan: build $((t1 - t0)) s"
-  ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" | tail -n 4
+  # The OpenNI2 tests leak only from libOpenNI2's drivers (static initialisers of a dlopen'ed,
+  # later unloaded driver): their stacks reach libOpenNI2.so only with the slow unwinder, which
+  # the suppression by name needs. Every other test keeps the fast one.
+  # Left out here (run by the Release suite): three tests of figures, not of memory safety. The
+  # two 300-frame VO accuracy runs take > 10 min each under ASan on 2 busy cores, and the
+  # keypoint count of one rendered frame differs under clang -O1 (188 vs >= 200 with gcc -O3).
+  local skip='openni2|VO on textured, 300 frames|VO on low-texture: the segment drops|low-texture: the designated segment'
+  local rc=0
+  ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -E "$skip" | tail -n 4 || rc=1
+  ASAN_OPTIONS="$ASAN_OPTIONS:fast_unwind_on_malloc=0" \
+    ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -R 'openni2' | tail -n 4 || rc=1
   t2=$(stamp)
   echo "sanitize asan: ctest $((t2 - t1)) s"
+  [ "$rc" -eq 0 ] || status=1
   local ok=0
   for i in $(seq 10); do
     ctest --test-dir build-asan --no-tests=error -j "$jobs" -R '^test_lcm:' >/dev/null && ok=$((ok + 1))
   done
   echo "sanitize asan: test_lcm passed $ok of 10 repeated runs"
-  [ "$ok" -eq 10 ]
+  [ "$ok" -eq 10 ] || status=1
   t3=$(stamp)
   echo "sanitize asan: test_lcm x10 $((t3 - t2)) s"
-  RGBDVO_FUZZ_BUILD_DIR=build-asan bash tools/fuzz.sh "${RGBDVO_FUZZ_SECONDS:-30}"
+  RGBDVO_FUZZ_BUILD_DIR=build-asan bash tools/fuzz.sh "${RGBDVO_FUZZ_SECONDS:-30}" || status=1
   echo "sanitize asan: fuzz $(( $(stamp) - t3 )) s"
 }
 tsan() {
@@ -62,10 +73,11 @@ tsan() {
   cmake --build build-tsan -j "$jobs" --target test_runtime test_lcm test_online_tuner rgbdvo >/dev/null
   t1=$(stamp)
   echo "sanitize tsan: build $((t1 - t0)) s"
-  ctest --test-dir build-tsan --output-on-failure --no-tests=error -j "$jobs" -R '^(test_runtime|test_lcm|test_online_tuner):' | tail -n 4
+  ctest --test-dir build-tsan --output-on-failure --no-tests=error -j "$jobs" -R '^(test_runtime|test_lcm|test_online_tuner):' | tail -n 4 || status=1
   echo "sanitize tsan: ctest $(( $(stamp) - t1 )) s"
 }
 
+status=0
 case "$mode" in
   configure-asan) configure_asan ;;
   configure-tsan) configure_tsan ;;
@@ -74,3 +86,5 @@ case "$mode" in
   all) asan; tsan ;;
   *) echo "usage: bash tools/sanitize.sh [asan|tsan|all]" >&2; exit 2 ;;
 esac
+[ "$status" -eq 0 ] && echo "sanitize: clean" || echo "sanitize: FAILED"
+exit "$status"
