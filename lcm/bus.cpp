@@ -465,7 +465,15 @@ struct LcmListener::Impl {
 
   template <class Msg>
   bool decode(const lcm::ReceiveBuffer* rbuf, Msg& msg) {
-    if (msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size)) < 0) {
+    // lcm-gen's decode throws (std::length_error, std::bad_alloc) for a negative or huge array
+    // count; an exception must not leave this LCM callback (it would terminate the process).
+    int n = -1;
+    try {
+      n = msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
+    } catch (const std::exception&) {
+      n = -1;
+    }
+    if (n < 0) {
       std::lock_guard<std::mutex> lk(mu);
       ++st.decode_errors;
       return false;

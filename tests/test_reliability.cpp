@@ -11,6 +11,7 @@
 #ifdef RGBDVO_HAVE_LCM
 #include "lcm/bus.hpp"
 #include "rgbdvo/odometry_t.hpp"
+#include "rgbdvo/tuning_event_t.hpp"
 #include <lcm/lcm-cpp.hpp>
 #endif
 
@@ -197,6 +198,30 @@ TEST_CASE("An LCM file:// log on a full disk fails the run, and the log holds wh
     CHECK(events == ps.published);
     CHECK(static_cast<uintmax_t>(fs::file_size(log)) <= 4096);
   }
+}
+#endif
+
+#ifdef RGBDVO_HAVE_LCM
+TEST_CASE("A malformed tuning_event_t (negative array count) is a counted decode error, not a crash", "[reliability][lcm]") {
+  // Found by fuzz_lcm_decode: lcm-gen's decode resizes its arrays to n_extra, and throws
+  // std::length_error out of the LCM callback when n_extra < 0.
+  rgbdvo::tuning_event_t t{};
+  t.message = "x";
+  std::string bytes(static_cast<size_t>(t.getEncodedSize()), '\0');
+  REQUIRE(t.encode(&bytes[0], 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
+  // n_extra follows the 8-byte hash and utime, kind, job_id, trigger_seq, window_first/last_seq,
+  // evaluations, duration_ms, theta_old[5], theta_new[5] (big endian).
+  const size_t at = 8 + 8 + 1 + 8 + 8 + 8 + 8 + 4 + 8 + 40 + 40;
+  bytes[at] = '\xff';
+  bytes[at + 1] = '\xfe';  // n_extra = -2
+  auto bus = LcmBus::open("memq://");
+  LcmListener listener(bus, LcmChannels{});
+  bus->lcm().publish("RGBDVO_TUNING", bytes.data(), static_cast<unsigned>(bytes.size()));
+  bus->lcm().publish("RGBDVO_TUNING", bytes.data(), static_cast<unsigned>(bytes.size()));
+  for (int i = 0; i < 2; ++i) CHECK(listener.handle(1000) > 0);
+  const ListenerStats st = listener.stats();
+  CHECK(st.decode_errors == 2);
+  CHECK(st.n_tuning == 0);
 }
 #endif
 

@@ -1,13 +1,17 @@
 // libFuzzer harness: the decoders of rgbdvo's LCM messages (pose_t, odometry_t,
 // tuning_event_t), as a subscriber runs them on whatever arrives. First byte picks the type.
-// Contract checked: decode either fails (< 0) or consumes at most the input, and a decoded
-// message re-encodes to the same size and decodes back to the same bytes.
+// Contract checked: decode either fails (< 0, or an exception: lcm-gen's decode throws
+// std::length_error for a negative array count, which LcmListener catches and counts as a decode
+// error) or consumes at most the input, and a decoded message re-encodes to the same size and
+// decodes back to the same bytes.
 #include "fuzz_common.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
 
 #include <cstring>
+#include <new>
+#include <stdexcept>
 
 namespace {
 
@@ -21,7 +25,14 @@ std::string encoded(const Msg& m) {
 template <class Msg>
 void check(const uint8_t* data, size_t size) {
   Msg m;
-  const int n = m.decode(data, 0, static_cast<int>(size));
+  int n = -1;
+  try {
+    n = m.decode(data, 0, static_cast<int>(size));
+  } catch (const std::length_error&) {
+    return;  // a negative count (what LcmListener counts as a decode error)
+  } catch (const std::bad_alloc&) {
+    return;
+  }
   if (n < 0) return;
   if (static_cast<size_t>(n) > size) std::abort();
   const std::string again = encoded(m);
