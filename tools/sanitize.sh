@@ -23,7 +23,7 @@ configure_asan() {
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
 }
 configure_tsan() {
-  cmake -S . -B build-tsan "${common[@]}" \
+  cmake -S . -B build-tsan "${common[@]}" -DCMAKE_CXX_COMPILER_LAUNCHER="$supp/tsan-launcher.sh" \
     -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer -fsanitize=thread" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=thread" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=thread" >/dev/null
 }
@@ -32,6 +32,7 @@ export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:detect_stack_use_after_retu
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 export LSAN_OPTIONS="suppressions=$supp/lsan.supp:print_suppressions=0"
 export TSAN_OPTIONS="halt_on_error=1:second_deadlock_stack=1:suppressions=$supp/tsan.supp"
+# (The TSan build compiles files with target_clones uninstrumented: see tsan-launcher.sh.)
 
 stamp() { date +%s; }
 asan() {
