@@ -21,6 +21,7 @@
 #include <filesystem>
 #include <iostream>
 #include <limits>
+#include <mutex>
 
 using namespace rgbdvo;
 
@@ -141,7 +142,10 @@ static int runCommand(const std::vector<std::string>& argv) {
 
   // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
   std::atomic<bool> stop_flag{false};
-  std::atomic<Runtime*> rt_ptr{nullptr};
+  // The runtime the watcher thread may stop; the mutex keeps it alive while the watcher uses it
+  // (an atomic pointer alone let the watcher call requestStop on a runtime being destroyed).
+  std::mutex rt_mu;
+  Runtime* rt_ptr = nullptr;
   std::atomic<int> n_signals{0};
   SignalStopper stopper([&](int) {
     // A second signal means the user does not want to wait for the frame in hand: every output
@@ -151,7 +155,8 @@ static int runCommand(const std::vector<std::string>& argv) {
       std::_Exit(130);
     }
     stop_flag.store(true);
-    if (Runtime* p = rt_ptr.load()) p->requestStop();
+    std::lock_guard<std::mutex> lk(rt_mu);
+    if (rt_ptr) rt_ptr->requestStop();
   });
 
   // LCM next: an unreachable URL should fail before any frame is read.
@@ -243,10 +248,16 @@ static int runCommand(const std::vector<std::string>& argv) {
   rt.addSink(std::make_shared<LogSink>(std::cerr));
   if (!a.flag("quiet") && cli::stderrIsTty()) rt.addSink(std::make_shared<ProgressSink>(std::cerr));
 
-  rt_ptr.store(&rt);
+  {
+    std::lock_guard<std::mutex> lk(rt_mu);
+    rt_ptr = &rt;
+  }
   if (stop_flag.load()) rt.requestStop();
   RunSummary s = rt.run();
-  rt_ptr.store(nullptr);
+  {
+    std::lock_guard<std::mutex> lk(rt_mu);
+    rt_ptr = nullptr;
+  }
   if (stopper.signalReceived())
     std::cerr << "rgbdvo run: " << sigName(stopper.signalReceived()) << ": stopped after " << s.counters.processed
               << " frames; outputs flushed\n";
