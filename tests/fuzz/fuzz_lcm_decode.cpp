@@ -2,8 +2,8 @@
 // tuning_event_t), as a subscriber runs them on whatever arrives. First byte picks the type.
 // Contract checked: decode either fails (< 0, or an exception: lcm-gen's decode throws
 // std::length_error for a negative array count, which LcmListener catches and counts as a decode
-// error) or consumes at most the input, and a decoded message re-encodes to the same size and
-// decodes back to the same bytes.
+// error) or consumes at most the input, and a decoded message re-encodes to bytes that decode
+// back to the same message.
 #include "fuzz_common.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
@@ -17,8 +17,12 @@ namespace {
 
 template <class Msg>
 std::string encoded(const Msg& m) {
+  // getEncodedSize counts std::string::size(), encode writes C strings: a decoded string with a
+  // NUL encodes shorter than announced. Only a failed encode is an error here.
   std::string out(static_cast<size_t>(m.getEncodedSize()), '\0');
-  if (m.encode(&out[0], 0, static_cast<int>(out.size())) != static_cast<int>(out.size())) std::abort();
+  const int n = m.encode(&out[0], 0, static_cast<int>(out.size()));
+  if (n < 0) std::abort();
+  out.resize(static_cast<size_t>(n));
   return out;
 }
 
@@ -35,10 +39,11 @@ void check(const uint8_t* data, size_t size) {
   }
   if (n < 0) return;
   if (static_cast<size_t>(n) > size) std::abort();
+  // Re-encoding is stable (not always the input's size: lcm-gen strings are C strings, so a
+  // decoded string holding a NUL re-encodes shorter).
   const std::string again = encoded(m);
-  if (again.size() != static_cast<size_t>(n)) std::abort();
   Msg m2;
-  if (m2.decode(again.data(), 0, static_cast<int>(again.size())) != n) std::abort();
+  if (m2.decode(again.data(), 0, static_cast<int>(again.size())) != static_cast<int>(again.size())) std::abort();
   if (encoded(m2) != again) std::abort();
 }
 
