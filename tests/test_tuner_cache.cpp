@@ -51,7 +51,11 @@ TEST_CASE("Cached evaluation equals a full re-run: bit for bit per frame where k
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
   cv::setNumThreads(1);
   auto seq = loadPrefix(dir, 40);
-  SequenceCache cache(seq, VoParams{}, kTauLo);
+  // The paper's method: each frame's estimate depends only on its pair, so agreement is checked
+  // per frame. (The keyframe method carries a motion prior from frame to frame; its own test
+  // compares whole trajectories.)
+  const VoParams paper = namedParams("manual");
+  SequenceCache cache(seq, paper, kTauLo);
 
   std::vector<VoParams> thetas{namedParams("manual"), namedParams("op1"), namedParams("op2")};
   std::mt19937_64 rng(7);
@@ -59,7 +63,7 @@ TEST_CASE("Cached evaluation equals a full re-run: bit for bit per frame where k
   for (int k = 0; k < 3; ++k) {
     Eigen::VectorXd x(5);
     for (int d = 0; d < 5; ++d) x[d] = std::uniform_real_distribution<double>(0, 1)(rng);
-    thetas.push_back(space.apply(VoParams{}, x));
+    thetas.push_back(space.apply(paper, x));
   }
   int frames_compared = 0, frames_differing = 0, exact_frames = 0, tracked_pairs = 0;
   for (size_t t = 0; t < thetas.size(); ++t) {
