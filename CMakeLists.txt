@@ -7,6 +7,7 @@ project(rgbdvo VERSION 0.1.0 LANGUAGES CXX
 #   config/  YAML loading of camera and parameters (yaml-cpp)
 #   drivers/ frame sources (TUM replay, synthetic bench, OpenNI2)
 #   tuner/   off-line and on-line parameter search
+#   tuner/cluster/ `rgbdvo tune` as an MPI job (optional)
 #   lcm/     the .lcm types (lcm-gen at build time) and the publishing side
 #   tools/   the runtime loop, CLI commands and the `rgbdvo` executable, benchmarks
 #   tests/   Catch2 v2 through ctest
@@ -37,6 +38,7 @@ option(RGBDVO_WITH_OPENNI2 "Build the OpenNI2 frame source" ON)
 option(RGBDVO_BUILD_TESTS "Build the Catch2 test suite" ${RGBDVO_TOP_LEVEL})
 option(RGBDVO_BUILD_BENCH "Build benchmarks (needs opencv contrib rgbd)" ${RGBDVO_TOP_LEVEL})
 option(RGBDVO_INSTALL "Generate install rules (and the CPack package)" ${RGBDVO_TOP_LEVEL})
+option(RGBDVO_WITH_MPI "Build `rgbdvo tune` with MPI (mpirun -n R shards the sequences; off when MPI is absent)" ON)
 
 if(RGBDVO_NATIVE)
   add_compile_options(-march=native)
@@ -86,6 +88,7 @@ add_subdirectory(core)
 add_subdirectory(config)
 add_subdirectory(drivers)
 add_subdirectory(tuner)
+add_subdirectory(tuner/cluster)
 if(RGBDVO_WITH_LCM)
   add_subdirectory(lcm)
 endif()

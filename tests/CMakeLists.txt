@@ -9,6 +9,10 @@ target_compile_definitions(rgbdvo_test_main PUBLIC
   RGBDVO_DEFAULT_DATA="${RGBDVO_DEFAULT_DATA}"
   RGBDVO_BIN_DIR="${PROJECT_BINARY_DIR}/bin"
   RGBDVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The MPI tests of `rgbdvo tune` run only when it was built with MPI.
+if(RGBDVO_WITH_MPI AND MPIEXEC_EXECUTABLE)
+  target_compile_definitions(rgbdvo_test_main PUBLIC RGBDVO_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+endif()
 
 file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.cpp)
 list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)

@@ -10,6 +10,9 @@ endif()
 file(GLOB RGBDVO_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
 add_executable(rgbdvo main.cpp ${RGBDVO_CMD_SOURCES})
 target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
+# `rgbdvo tune` as an MPI job (tuner/cluster/): linked into the executable only, so that the exported
+# libraries do not depend on MPI.
+target_link_libraries(rgbdvo PRIVATE rgbdvo_cluster)
 # `rgbdvo eval --plot` finds tools/plot_trajectory.py in the source tree it was built from.
 target_compile_definitions(rgbdvo PRIVATE RGBDVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 

@@ -19,7 +19,8 @@ pkgs=(build-essential cmake pkg-config
       libeigen3-dev libopencv-dev libopencv-contrib-dev libyaml-cpp-dev catch2
       libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
       python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux
-      dpkg-dev file)  # dpkg-dev, file: `cpack -G DEB` (dpkg-shlibdeps) in the package test
+      dpkg-dev file  # dpkg-dev, file: `cpack -G DEB` (dpkg-shlibdeps) in the package test
+      libopenmpi-dev openmpi-bin)  # `rgbdvo tune` under mpirun and its test
 
 # The sanitizer and fuzz stages also need clang with its sanitizer runtimes and libFuzzer
 # (libclang-rt-14-dev is only a Recommends of clang) and llvm-symbolizer for readable reports.

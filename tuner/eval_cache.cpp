@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstring>
 #include <condition_variable>
 #include <filesystem>
 #include <stdexcept>
@@ -19,35 +20,9 @@ double secondsSince(std::chrono::steady_clock::time_point t0) {
 // Runs fn(i) for i in [0, n) on the pool (or inline), waits for all; rethrows the first error.
 template <class Fn>
 void parallelFor(int n, ThreadPool* pool, Fn fn) {
-  if (!pool || pool->threads() <= 1 || n <= 1) {
-    for (int i = 0; i < n; ++i) fn(i);
-    return;
-  }
-  std::mutex mu;
-  std::condition_variable cv;
-  int left = n;
-  std::string error;
-  auto finish = [&](const std::string& e) {
-    std::lock_guard<std::mutex> lk(mu);
-    if (!e.empty() && error.empty()) error = e;
-    if (--left == 0) cv.notify_all();
-  };
-  for (int i = 0; i < n; ++i) {
-    auto task = [&, i] {
-      try {
-        fn(i);
-        finish("");
-      } catch (const std::exception& ex) {
-        finish(ex.what());
-      } catch (...) {
-        finish("unknown exception");
-      }
-    };
-    if (!pool->submit(task, [&] { finish("cancelled"); })) finish("thread pool not running");
-  }
-  std::unique_lock<std::mutex> lk(mu);
-  cv.wait(lk, [&] { return left == 0; });
-  if (!error.empty()) throw std::runtime_error(error);
+  TaskGroup group(pool);
+  for (int i = 0; i < n; ++i) group.run([&fn, i] { fn(i); });
+  group.wait();
 }
 
 size_t featureBytes(const FrameFeatures& f) {
@@ -79,14 +54,51 @@ void addPose(VoRun& out, const FrameResult& r) {
 
 }  // namespace
 
-Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt) {
+FrameFeatures selectByResponseFast(const FrameFeatures& all, double tau_a) {
+  FrameFeatures out;
+  out.seq = all.seq;
+  out.utime = all.utime;
+  out.depth_utime = all.depth_utime;
+  out.depth = all.depth;
+  out.tau_a = tau_a;
+  const float tau = static_cast<float>(tau_a);
+  size_t n_resp = 0;
+  for (float r : all.detected_response) n_resp += r >= tau;
+  out.detected_response.reserve(n_resp);
+  for (float r : all.detected_response)
+    if (r >= tau) out.detected_response.push_back(r);
+  out.n_detected = static_cast<int>(out.detected_response.size());
+  const int n = all.size();
+  if (all.descriptors.type() != CV_8UC1 || all.descriptors.rows != n) return selectByResponse(all, tau_a);
+  std::vector<int> keep;
+  keep.reserve(n);
+  for (int i = 0; i < n; ++i)
+    if (all.keypoints[i].response >= tau) keep.push_back(i);
+  const size_t m = keep.size();
+  out.keypoints.resize(m);
+  out.points.resize(m);
+  out.source_index.resize(m);
+  const int cols = all.descriptors.cols > 0 ? all.descriptors.cols : 61;
+  out.descriptors.create(static_cast<int>(m), cols, CV_8UC1);
+  const size_t row_bytes = static_cast<size_t>(cols) * all.descriptors.elemSize();
+  for (size_t j = 0; j < m; ++j) {
+    const int k = keep[j];
+    out.keypoints[j] = all.keypoints[k];
+    out.points[j] = all.points[k];
+    std::memcpy(out.descriptors.ptr(static_cast<int>(j)), all.descriptors.ptr(k), row_bytes);
+    out.source_index[j] = all.source_index.empty() ? k : all.source_index[k];
+  }
+  return out;
+}
+
+Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt, int max_frames) {
   Sequence s;
   s.dir = dir;
   s.name = std::filesystem::path(dir).filename().string();
   if (s.name.empty()) s.name = std::filesystem::path(dir).parent_path().filename().string();
   auto src = makeTumSource(dir, opt);
   s.cam = src->camera();
-  for (;;) {
+  while (max_frames <= 0 || static_cast<int>(s.frames.size()) < max_frames) {
     SourceItem item = src->next();
     if (item.kind == SourceItem::Kind::kEnd) break;
     if (item.kind == SourceItem::Kind::kFailed)
@@ -213,15 +225,17 @@ std::vector<Match> SequenceCache::match(const FrameFeatures& ref, const FrameFea
   return t.table.crossCheckMatch(ref, cur, max_hamming);
 }
 
-bool SequenceCache::compatible(const VoParams& p, std::string* why) const {
-  if (p.tau_a < tau_lo_) {
-    if (why) *why = "tau_a = " + std::to_string(p.tau_a) + " is below the cache's detection threshold " + std::to_string(tau_lo_);
+bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::string* why) {
+  if (p.tau_a < tau_lo) {
+    if (why) *why = "tau_a = " + std::to_string(p.tau_a) + " is below the cache's detection threshold " + std::to_string(tau_lo);
     return false;
   }
-  return sameDetection(detect_, p, why);
+  return sameDetection(detect, p, why);
 }
 
-VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
+bool SequenceCache::compatible(const VoParams& p, std::string* why) const { return cacheServes(detect_, tau_lo_, p, why); }
+
+VoRun SequenceCache::run(const VoParams& p, bool keep_frames, Selection sel) const {
   std::string why;
   if (!compatible(p, &why)) throw std::invalid_argument("feature cache: " + seq_->name + ": " + why);
   Odometry odo(seq_->cam, p);
@@ -232,8 +246,9 @@ VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
   out.est.reserve(features_.size());
   for (int i = 0; i < frames(); ++i) {
     // A bad frame takes the odometry's own path (status kBadFrame, pose held), as in runFull.
-    FrameResult r = features_[i] ? odo.processFeatures(selectByResponse(*features_[i], p.tau_a))
-                                 : odo.process(seq_->frames[i]);
+    FrameResult r = !features_[i]            ? odo.process(seq_->frames[i])
+                    : sel == Selection::kFast ? odo.processFeatures(selectByResponseFast(*features_[i], p.tau_a))
+                                              : odo.processFeatures(selectByResponse(*features_[i], p.tau_a));
     addPose(out, r);
     if (keep_frames) out.frames.push_back(std::move(r));
   }
@@ -246,6 +261,9 @@ SequenceCache::Stats SequenceCache::stats() const {
 }
 
 VoRun runFull(const Sequence& seq, const VoParams& p, bool keep_frames) {
+  if (!seq.images)
+    throw std::invalid_argument("sequence " + seq.name + ": a full re-run is needed (the cache cannot serve these parameters) "
+                                "but the images were dropped after detection");
   Odometry odo(seq.cam, p);
   VoRun out;
   out.est.reserve(seq.frames.size());

@@ -49,12 +49,13 @@ struct Sequence {
   std::vector<Frame> frames;   ///< a bad frame is kept with its seq/utime and empty images
   std::vector<std::string> bad_reason;  ///< per frame; "" = good
   Trajectory gt;               ///< empty when the folder has no groundtruth.txt
+  bool images = true;          ///< false: images dropped after detection (only the cache can run it)
 };
 
-/// Reads a TUM folder through makeTumSource (drivers/tum_source.hpp) and DIR/groundtruth.txt.
-/// Throws SourceError / std::runtime_error naming the folder or file; a source that reports
-/// kFailed mid-stream is an error too.
-Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt = {});
+/// Reads a TUM folder through makeTumSource (drivers/tum_source.hpp) and DIR/groundtruth.txt
+/// (the first `max_frames` frames when > 0). Throws SourceError / std::runtime_error naming the
+/// folder or file; a source that reports kFailed mid-stream is an error too.
+Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt = {}, int max_frames = 0);
 
 /// VO output of one run over a sequence.
 struct VoRun {
@@ -63,6 +64,11 @@ struct VoRun {
   int tracked = 0;                 ///< frames with status kSuccess
   int failed = 0;                  ///< frames with a failure status (not counting the first / bad frames)
 };
+
+/// selectByResponse (core/features.hpp) with the same result, field for field, bit for bit, for
+/// the candidate replay: descriptor rows are copied with one memcpy each instead of a cv::Mat
+/// row header and copyTo per keypoint, which made selection most of a cached candidate's cost.
+FrameFeatures selectByResponseFast(const FrameFeatures& all, double tau_a);
 
 /// Per-sequence cache of the theta-independent work.
 class SequenceCache {
@@ -91,8 +97,11 @@ class SequenceCache {
   /// Exactly rgbdvo::crossCheckMatch(ref, cur, max_hamming). Thread-safe.
   std::vector<Match> match(const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) const;
 
+  /// How run() selects a candidate's keypoints: selectByResponseFast (default) or core's
+  /// selectByResponse (same result; for benchmarks).
+  enum class Selection { kFast, kCore };
   /// VO over the sequence from the cache. Precondition: compatible(p). Deterministic.
-  VoRun run(const VoParams& p, bool keep_frames = false) const;
+  VoRun run(const VoParams& p, bool keep_frames = false, Selection sel = Selection::kFast) const;
 
   struct Stats {
     double detect_s = 0;        ///< wall time of the detection pass
@@ -124,7 +133,12 @@ class SequenceCache {
   mutable Stats stats_;
 };
 
+/// SequenceCache::compatible without a cache: can a cache detected with `detect` at `tau_lo`
+/// serve `p`? Else `why` says what differs.
+bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::string* why = nullptr);
+
 /// The reference: a full VO run on the frames (Odometry::process, detection included).
+/// Throws std::invalid_argument when the sequence's images were dropped.
 VoRun runFull(const Sequence& seq, const VoParams& p, bool keep_frames = false);
 
 }  // namespace rgbdvo

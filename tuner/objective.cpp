@@ -2,6 +2,7 @@
 
 #include "core/metrics.hpp"
 
+#include <chrono>
 #include <cmath>
 #include <stdexcept>
 
@@ -24,12 +25,35 @@ VoObjective::VoObjective(std::vector<std::shared_ptr<const SequenceCache>> cache
       throw std::invalid_argument("objective: sequence " + c->sequence().dir + " has no groundtruth.txt");
 }
 
-double VoObjective::score(const Trajectory& gt, const Trajectory& est) const {
-  if (opt_.metric == Metric::kAte) return computeAte(gt, est, opt_.max_dt_s).rmse_m;
-  if (opt_.rpe_delta_frames > 0)
-    return computeRpeFrames(gt, est, opt_.rpe_delta_frames, opt_.max_dt_s, /*all_pairs=*/true).trans_rmse_m;
-  return computeRpeSeconds(gt, est, opt_.rpe_delta_s, opt_.max_dt_s).trans_rmse_m;
+double scoreTrajectory(const Trajectory& gt, const Trajectory& est, const ObjectiveOptions& opt) {
+  if (opt.metric == Metric::kAte) return computeAte(gt, est, opt.max_dt_s).rmse_m;
+  if (opt.rpe_delta_frames > 0)
+    return computeRpeFrames(gt, est, opt.rpe_delta_frames, opt.max_dt_s, /*all_pairs=*/true).trans_rmse_m;
+  return computeRpeSeconds(gt, est, opt.rpe_delta_s, opt.max_dt_s).trans_rmse_m;
 }
+
+RunScore scoreRun(const SequenceCache& cache, const VoParams& p, uint64_t seed, const ObjectiveOptions& opt) {
+  const auto t0 = std::chrono::steady_clock::now();
+  RunScore out;
+  out.evaluated = true;
+  try {
+    out.cached = opt.use_cache && cache.compatible(p);
+    VoParams q = p;
+    q.seed = seed;
+    const VoRun run = out.cached ? cache.run(q) : runFull(cache.sequence(), q);
+    out.tracked = run.tracked;
+    out.failed = run.failed;
+    out.value = scoreTrajectory(cache.sequence().gt, run.est, opt);
+    if (!std::isfinite(out.value)) throw std::runtime_error("metric is not finite");
+  } catch (const std::exception& e) {
+    out.value = kInf;
+    out.error = cache.sequence().name + " (VO seed " + std::to_string(seed) + "): " + e.what();
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return out;
+}
+
+double VoObjective::score(const Trajectory& gt, const Trajectory& est) const { return scoreTrajectory(gt, est, opt_); }
 
 ObjectiveResult VoObjective::evaluate(const VoParams& p) const {
   ObjectiveResult out;
@@ -37,26 +61,17 @@ ObjectiveResult VoObjective::evaluate(const VoParams& p) const {
   double sum = 0;
   bool failed = false;
   for (const auto& cache : caches_) {
-    const bool cached = opt_.use_cache && cache->compatible(p);
-    if (!cached) out.cached = false;
     for (uint64_t seed : opt_.vo_seeds) {
-      double v = kInf;
-      try {
-        VoParams q = p;
-        q.seed = seed;
-        const VoRun run = cached ? cache->run(q) : runFull(cache->sequence(), q);
-        out.tracked += run.tracked;
-        out.failed += run.failed;
-        v = score(cache->sequence().gt, run.est);
-        if (!std::isfinite(v)) throw std::runtime_error("metric is not finite");
-      } catch (const std::exception& e) {
-        v = kInf;
-        if (out.error.empty())
-          out.error = cache->sequence().name + " (VO seed " + std::to_string(seed) + "): " + e.what();
+      const RunScore r = scoreRun(*cache, p, seed, opt_);
+      if (!r.cached) out.cached = false;
+      out.tracked += r.tracked;
+      out.failed += r.failed;
+      if (!std::isfinite(r.value)) {
+        failed = true;
+        if (out.error.empty()) out.error = r.error;
       }
-      if (!std::isfinite(v)) failed = true;
-      out.per_run.push_back(v);
-      sum += v;
+      out.per_run.push_back(r.value);
+      sum += r.value;
     }
   }
   out.fitness = failed ? kInf : sum / static_cast<double>(out.per_run.size());

@@ -46,6 +46,25 @@ struct ObjectiveOptions {
   bool use_cache = true;          ///< false: every candidate is a full re-run (slow; for checking)
 };
 
+/// Outcome of one VO run (one sequence, one VO seed).
+struct RunScore {
+  double value = kInf;      ///< metric in metres; +inf when the run failed or could not be scored
+  double seconds = 0;       ///< wall time of the run and its scoring
+  int tracked = 0, failed = 0;
+  bool evaluated = false;   ///< false: not run (deadline passed first, or not this process's sequence)
+  bool cached = false;      ///< from the cache (else a full re-run)
+  std::string error;        ///< "NAME (VO seed S): why" when value is +inf
+};
+
+/// Error of one VO trajectory against a ground truth under `opt`'s metric. Throws
+/// std::invalid_argument (from core/metrics) when it cannot be computed.
+double scoreTrajectory(const Trajectory& gt, const Trajectory& est, const ObjectiveOptions& opt);
+
+/// Runs `p` with VO seed `seed` on one cached sequence (from the cache when compatible() and
+/// opt.use_cache, else a full re-run) and scores it. Never throws: a failure gives +inf and
+/// the reason. Deterministic.
+RunScore scoreRun(const SequenceCache& cache, const VoParams& p, uint64_t seed, const ObjectiveOptions& opt);
+
 /// Outcome of one candidate.
 struct ObjectiveResult {
   double fitness = kInf;             ///< mean over sequences x seeds, metres; +inf on failure

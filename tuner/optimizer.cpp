@@ -209,6 +209,7 @@ std::vector<Evaluation> initialBatch(int dims, int total, const std::vector<Seed
     e.seconds = res[k].seconds;
     e.evaluated = res[k].evaluated;
     e.error = res[k].error;
+    e.parts = res[k].parts;
   }
   tracker.record(all);
   return all;

@@ -33,6 +33,7 @@ struct Evaluation {
   bool evaluated = false;  ///< false: skipped (deadline passed before it started) or reused (see Seed)
   bool reused = false;     ///< fitness given by the caller (Seed::fitness), not computed
   std::string error;       ///< why it failed ("" when fitness is finite or it was skipped)
+  std::vector<double> parts;  ///< components of the fitness when the objective has them (dataset: per sequence)
   int iteration = 0;       ///< 0 = initial population
   int index = 0;           ///< particle / individual id within the run
 };

@@ -151,4 +151,47 @@ void ThreadPool::setErrorHandler(std::function<void(const std::string&)> handler
   error_handler_ = std::move(handler);
 }
 
+TaskGroup::~TaskGroup() {
+  std::unique_lock<std::mutex> lk(mu_);
+  cv_.wait(lk, [&] { return left_ == 0; });
+}
+
+void TaskGroup::finish(const std::string& error) {
+  std::lock_guard<std::mutex> lk(mu_);
+  if (!error.empty() && error_.empty()) error_ = error;
+  if (--left_ == 0) cv_.notify_all();
+}
+
+void TaskGroup::run(std::function<void()> fn) {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    ++left_;
+  }
+  auto task = [this, fn = std::move(fn)] {
+    try {
+      fn();
+      finish("");
+    } catch (const std::exception& e) {
+      finish(e.what());
+    } catch (...) {
+      finish("unknown exception");
+    }
+  };
+  if (!pool_) {
+    task();
+    return;
+  }
+  if (!pool_->submit(task, [this] { finish("cancelled (pool shut down)"); })) finish("thread pool not running");
+}
+
+void TaskGroup::wait() {
+  std::unique_lock<std::mutex> lk(mu_);
+  cv_.wait(lk, [&] { return left_ == 0; });
+  if (!error_.empty()) {
+    std::string e;
+    e.swap(error_);
+    throw std::runtime_error(e);
+  }
+}
+
 }  // namespace rgbdvo

@@ -101,4 +101,27 @@ class ThreadPool {
 
 const char* toString(ThreadPool::State s);
 
+/// Tasks run on a pool (or inline without one) and waited for together: wait() returns when
+/// every task ran (or was cancelled) and rethrows the first error as std::runtime_error.
+/// run() and wait() are for one thread (the one that owns the group); do not call them from a
+/// task of the same pool. The destructor waits too (without rethrowing).
+class TaskGroup {
+ public:
+  explicit TaskGroup(ThreadPool* pool) : pool_(pool && pool->threads() > 1 ? pool : nullptr) {}
+  ~TaskGroup();
+  TaskGroup(const TaskGroup&) = delete;
+  TaskGroup& operator=(const TaskGroup&) = delete;
+  /// Queues `fn` (blocks while the pool's queue is full), or runs it now without a pool.
+  void run(std::function<void()> fn);
+  void wait();
+
+ private:
+  void finish(const std::string& error);
+  ThreadPool* pool_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  int left_ = 0;
+  std::string error_;
+};
+
 }  // namespace rgbdvo

@@ -18,10 +18,15 @@ namespace rgbdvo {
 constexpr double kTuneTauLo = 1e-4;
 constexpr double kTuneTauHi = 1e-2;
 
-/// "all" (the five theta dims, table bounds, tau_A in [tau_lo, tau_hi]) or "tau_a" (tau_A
-/// alone, the paper's hierarchical step with the RANSAC parameters fixed by the base set).
-/// Throws std::invalid_argument for another name.
-SearchSpace tuningSpace(const std::string& strategy, double tau_lo = kTuneTauLo, double tau_hi = kTuneTauHi);
+/// "all" (the parameters that matter to `method`, core's tunableNames: theta for the paper's
+/// method, tau_A, msac_threshold, refine_gate, kf_min_inliers, pixel_noise_px for the keyframe
+/// method; table bounds, tau_A in [tau_lo, tau_hi]), "tau_a" (tau_A alone, the paper's
+/// hierarchical step with the other parameters fixed by the base set), or a comma-separated
+/// list of parameter-table names with their table bounds ("all" in the list expands as above),
+/// e.g. "all,max_hamming": any parameter the table declares can be searched.
+/// Throws std::invalid_argument for an unknown name.
+SearchSpace tuningSpace(const std::string& strategy, double tau_lo = kTuneTauLo, double tau_hi = kTuneTauHi,
+                        VoMethod method = VoMethod::kPaper);
 
 /// Runs "pso" (particles = swarm size), "ea" (particles = max population; initial = 10, or
 /// particles / 4 when fewer than 40) or "random" (particles = batch). Throws std::invalid_argument
