@@ -5,6 +5,7 @@
 #ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
 #include "test_support.hpp"
+#include "lcm/body_frame.hpp"
 
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
@@ -218,9 +219,12 @@ TEST_CASE("The Python listener (PyPI lcm + lcm-gen --python types) decodes what 
     const std::string pos = field(c.out, "last_pos");
     double px, pyy, pz;
     REQUIRE(std::sscanf(pos.c_str(), "%lf,%lf,%lf", &px, &pyy, &pz) == 3);
-    CHECK(px == Approx(x).margin(1e-6));
-    CHECK(pyy == Approx(y).margin(1e-6));
-    CHECK(pz == Approx(z).margin(1e-6));
+    // LCM carries the body pose (the default T_body_camera: body x = camera z, body y = -camera x,
+    // body z = -camera y); the trajectory file stays in the camera frame.
+    const Eigen::Vector3d body = rgbdvo::opticalToBody().linear() * Eigen::Vector3d(x, y, z);
+    CHECK(px == Approx(body.x()).margin(1e-6));
+    CHECK(pyy == Approx(body.y()).margin(1e-6));
+    CHECK(pz == Approx(body.z()).margin(1e-6));
   }
   SECTION("live over udpm in a private namespace") {
     if (!haveUnshare()) {

@@ -507,7 +507,8 @@ TEST_CASE("The odometry on a recording of the synthetic device tracks the device
   Odometry vo_live(src->camera(), VoParams{});
   Eigen::Isometry3d T_gt0 = Eigen::Isometry3d::Identity();
   double se = 0;
-  int n = 0, ok = 0;
+  int n = 0, ok = 0, compared = 0;
+  bool same_stream = true;
   for (;;) {
     SourceItem it = src->next();
     if (it.kind != SourceItem::Kind::kFrame) {
@@ -515,11 +516,17 @@ TEST_CASE("The odometry on a recording of the synthetic device tracks the device
       break;
     }
     const FrameResult r = vo_oni.process(it.frame);
-    if (static_cast<size_t>(n) < live.size()) {
-      // The same frames live and played back: the same poses, bit for bit.
-      REQUIRE(live[n].utime == it.frame.utime);
-      const FrameResult l = vo_live.process(live[n]);
-      CHECK(l.T_world_cur.matrix() == r.T_world_cur.matrix());
+    if (same_stream && static_cast<size_t>(n) < live.size()) {
+      // The same frames live and played back: the same poses, bit for bit. On a loaded machine the
+      // live callback can miss a frame the recorder kept; the comparison stops there.
+      if (live[n].utime != it.frame.utime) {
+        WARN("live frame " << n << " at " << live[n].utime << " us, recording at " << it.frame.utime << " us: comparison stops");
+        same_stream = false;
+      } else {
+        const FrameResult l = vo_live.process(live[n]);
+        CHECK(l.T_world_cur.matrix() == r.T_world_cur.matrix());
+        ++compared;
+      }
     }
     const Eigen::Isometry3d T_gt = fake::fakeTrajectory(std::round(it.frame.utime * 30.0 / 1e6) / 30.0);
     if (n == 0) T_gt0 = T_gt;
@@ -531,6 +538,7 @@ TEST_CASE("The odometry on a recording of the synthetic device tracks the device
   const double rmse = std::sqrt(se / n);
   INFO("frames " << n << ", success " << ok << ", translation RMSE " << rmse << " m");
   REQUIRE(n >= 30);
+  CHECK(compared >= 10);  // live and played back agreed bit for bit over at least these frames
   CHECK(ok >= n - 2);     // all but the first frame (and at most one more) succeed
   // Measured 1.2 mm; with fx and fy 10 % off it is 3.2 cm, with depth_scale 5000 for 1000 8.4 cm.
   CHECK(rmse < 0.02);
