@@ -82,17 +82,17 @@ deb)
   echo "$info" | grep -E "^ (Package|Version|Depends|Recommends):" 
   for want in "Package: rgbdvo" "Version: $version" "Architecture: $arch" "Maintainer: " "Depends: .*libopencv-core" \
               "Depends: .*libyaml-cpp" "Depends: .*liblcm" "Depends: .*libstdc\+\+6"; do
-    echo "$info" | grep -Eq "^ $want" || fail "rgbdvo control: no '$want'"
+    grep -Eq "^ $want" <<<"$info" || fail "rgbdvo control: no '$want'"
   done
   dinfo=$(dpkg-deb -I "$dev")
   for want in "Package: rgbdvo-dev" "Depends: rgbdvo \(= $version\).*libopencv-dev.*libeigen3-dev.*libyaml-cpp-dev"; do
-    echo "$dinfo" | grep -Eq "^ $want" || fail "rgbdvo-dev control: no '$want'"
+    grep -Eq "^ $want" <<<"$dinfo" || fail "rgbdvo-dev control: no '$want'"
   done
   files=$(dpkg-deb -c "$rt"; dpkg-deb -c "$dev")
   for f in ./usr/bin/rgbdvo ./usr/share/rgbdvo/config/op2.yaml ./usr/share/rgbdvo/lcm/pose_t.lcm ./usr/share/rgbdvo/tools/listen.py \
            ./usr/share/doc/rgbdvo/LICENSE ./usr/include/rgbdvo/core/odometry.hpp ./usr/lib/cmake/rgbdvo/rgbdvoConfig.cmake \
            ./usr/lib/pkgconfig/rgbdvo.pc; do
-    echo "$files" | grep -q " $f\$" || fail "$f not in the packages"
+    grep -q " $f\$" <<<"$files" || fail "$f not in the packages"
   done
   root=$tmp/root
   dpkg -x "$rt" "$root" && dpkg -x "$dev" "$root"
