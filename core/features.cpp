@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <chrono>
 #include <stdexcept>
@@ -62,6 +63,51 @@ std::vector<uint64_t> packDescriptors(const cv::Mat& desc) {
   return out;
 }
 
+void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, const CameraIntrinsics& cam, const VoParams& p,
+                   std::vector<int>* keep, std::vector<Eigen::Vector3d>* points) {
+  keep->clear();
+  points->clear();
+  keep->reserve(px.size());
+  points->reserve(px.size());
+  // Undistorted coordinates for back-projection (depth is looked up at the raw pixel, where
+  // the registered depth image has it).
+  std::vector<cv::Point2f> uv = px;
+  if (cam.hasDistortion() && !uv.empty()) {
+    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
+    std::vector<double> dist(cam.distortion.begin(), cam.distortion.end());
+    std::vector<cv::Point2f> und;
+    cv::undistortPoints(uv, und, K, dist, cv::noArray(), K);
+    uv = und;
+  }
+  const double inv_scale = 1.0 / cam.depth_scale;
+  const int W = depth.cols, H = depth.rows;
+  for (size_t i = 0; i < px.size(); ++i) {
+    if (!(std::isfinite(px[i].x) && std::isfinite(px[i].y))) continue;
+    const int u = cvRound(px[i].x), v = cvRound(px[i].y);
+    if (u < 1 || v < 1 || u >= W - 1 || v >= H - 1) continue;
+    uint16_t lo = 0xffff, hi = 0;
+    bool hole = false;
+    for (int dv = -1; dv <= 1 && !hole; ++dv) {
+      const uint16_t* row = depth.ptr<uint16_t>(v + dv);
+      for (int du = -1; du <= 1; ++du) {
+        const uint16_t d = row[u + du];
+        if (d == 0) {
+          hole = true;
+          break;
+        }
+        lo = std::min(lo, d);
+        hi = std::max(hi, d);
+      }
+    }
+    if (hole) continue;
+    const double z = depth.at<uint16_t>(v, u) * inv_scale;
+    if (z < p.min_depth_m || z > p.max_depth_m) continue;
+    if ((hi - lo) * inv_scale > p.max_depth_step_m) continue;
+    keep->push_back(static_cast<int>(i));
+    points->push_back(cam.backproject(uv[i].x, uv[i].y, z));
+  }
+}
+
 FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p) {
   FrameFeatures out;
   out.seq = f.seq;
@@ -73,6 +119,7 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
   auto t0 = Clock::now();
   cv::Mat gray;
   cv::cvtColor(f.rgb, gray, cv::COLOR_BGR2GRAY);
+  out.grey = gray;
   auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, static_cast<float>(p.tau_a), p.akaze_octaves,
                                  p.akaze_sublevels, static_cast<cv::KAZE::DiffusivityType>(p.akaze_diffusivity));
   std::vector<cv::KeyPoint> kps;
@@ -85,46 +132,10 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
   out.detected_response.reserve(kps.size());
   for (const auto& k : kps) out.detected_response.push_back(k.response);
 
-  // Undistorted coordinates for back-projection (depth is looked up at the raw pixel, where
-  // the registered depth image has it).
   std::vector<cv::Point2f> uv(kps.size());
   for (size_t i = 0; i < kps.size(); ++i) uv[i] = kps[i].pt;
-  if (cam.hasDistortion() && !uv.empty()) {
-    const cv::Matx33d K(cam.fx, 0, cam.cx, 0, cam.fy, cam.cy, 0, 0, 1);
-    std::vector<double> dist(cam.distortion.begin(), cam.distortion.end());
-    std::vector<cv::Point2f> und;
-    cv::undistortPoints(uv, und, K, dist, cv::noArray(), K);
-    uv = und;
-  }
-
-  const double inv_scale = 1.0 / cam.depth_scale;
-  const int W = f.depth.cols, H = f.depth.rows;
   std::vector<int> keep;
-  keep.reserve(kps.size());
-  for (size_t i = 0; i < kps.size(); ++i) {
-    const int u = cvRound(kps[i].pt.x), v = cvRound(kps[i].pt.y);
-    if (u < 1 || v < 1 || u >= W - 1 || v >= H - 1) continue;
-    uint16_t lo = 0xffff, hi = 0;
-    bool hole = false;
-    for (int dv = -1; dv <= 1 && !hole; ++dv) {
-      const uint16_t* row = f.depth.ptr<uint16_t>(v + dv);
-      for (int du = -1; du <= 1; ++du) {
-        const uint16_t d = row[u + du];
-        if (d == 0) {
-          hole = true;
-          break;
-        }
-        lo = std::min(lo, d);
-        hi = std::max(hi, d);
-      }
-    }
-    if (hole) continue;
-    const double z = f.depth.at<uint16_t>(v, u) * inv_scale;
-    if (z < p.min_depth_m || z > p.max_depth_m) continue;
-    if ((hi - lo) * inv_scale > p.max_depth_step_m) continue;
-    keep.push_back(static_cast<int>(i));
-    out.points.push_back(cam.backproject(uv[i].x, uv[i].y, z));
-  }
+  liftWithDepth(uv, f.depth, cam, p, &keep, &out.points);
   out.keypoints.reserve(keep.size());
   out.descriptors.create(static_cast<int>(keep.size()), desc.cols > 0 ? desc.cols : 61, CV_8UC1);
   for (size_t j = 0; j < keep.size(); ++j) {
@@ -142,6 +153,7 @@ FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
   out.utime = all.utime;
   out.depth_utime = all.depth_utime;
   out.depth = all.depth;
+  out.grey = all.grey;
   out.tau_a = tau_a;
   const float tau = static_cast<float>(tau_a);
   for (float r : all.detected_response)

@@ -22,6 +22,7 @@ struct FrameFeatures {
   int64_t utime = 0;
   int64_t depth_utime = 0;                 ///< Frame::depth_utime (0 = same as utime)
   cv::Mat depth;                           ///< the frame's depth image (shared, not copied), for depth re-lookup
+  cv::Mat grey;                            ///< the frame's grey image (shared), for optical-flow tracking
   double tau_a = 0;                        ///< threshold these keypoints passed
   std::vector<cv::KeyPoint> keypoints;     ///< with valid depth, in detection order
   cv::Mat descriptors;                     ///< CV_8UC1, one 61-byte AKAZE row per keypoint
@@ -29,6 +30,9 @@ struct FrameFeatures {
   std::vector<int> source_index;           ///< index into the set this was selected from (identity when fresh)
   std::vector<float> detected_response;    ///< responses of all detected keypoints (before depth filter)
   int n_detected = 0;                      ///< detected at tau_a, before the depth filter
+  /// False when the set holds only the frame's images (seq, times, depth, grey) and no keypoints:
+  /// the keyframe method tracks such a frame by optical flow and detects only if it must.
+  bool has_detection = true;
   double detect_ms = 0, depth_ms = 0;      ///< stage times of the detection that produced the set
 
   int size() const { return static_cast<int>(keypoints.size()); }
@@ -38,6 +42,11 @@ struct FrameFeatures {
 /// [min_depth_m, max_depth_m], 3x3 neighbourhood complete and spanning at most max_depth_step_m)
 /// and back-projects them. Precondition: validateFrame(f) is empty.
 FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p);
+
+/// Pixels (raw, distorted image coordinates) with valid depth under the same rule, back-projected:
+/// `keep` gets the indices into `px` that passed, `points` their camera-frame points.
+void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, const CameraIntrinsics& cam, const VoParams& p,
+                   std::vector<int>* keep, std::vector<Eigen::Vector3d>* points);
 
 /// The subset of `all` whose response is >= tau_a, in the same order (source_index set).
 /// Equals extractFeatures at tau_a up to AKAZE's non-maximum suppression (see tests).

@@ -3,6 +3,9 @@
 #include "core/kabsch.hpp"
 #include "core/robust_motion.hpp"
 
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
+
 #include <chrono>
 #include <stdexcept>
 
@@ -59,6 +62,10 @@ void Odometry::reset() {
   prev_.reset();
   velocity_.setIdentity();
   velocity_dt_us_ = 0;
+  T_world_prev_.setIdentity();
+  prev_utime_ = 0;
+  pending_.reset();
+  provided_.reset();
   last_utime_ = 0;
 }
 
@@ -78,30 +85,76 @@ FrameResult Odometry::process(const Frame& f) {
     r.times.total = msSince(t0);
     return r;
   }
-  const bool floor = params_.detect_floor_tau > 0 && params_.detect_floor_tau < params_.tau_a;
-  VoParams det = params_;
-  if (floor) det.tau_a = params_.detect_floor_tau;
-  auto all = std::make_shared<const FrameFeatures>(extractFeatures(f, cam_, det));
-  last_detection_ = all;
-  FrameFeatures feats = floor ? selectByResponse(*all, params_.tau_a) : *all;
-  feats.detect_ms = all->detect_ms;
-  feats.depth_ms = all->depth_ms;
-  r = processFeatures(std::move(feats));
+  if (params_.vo_method() == VoMethod::kKeyframe && params_.track_flow && kf_) {
+    // Optical-flow frame: only the images; trackKeyframe detects if the frame needs keypoints.
+    last_detection_.reset();
+    FrameFeatures cur;
+    cur.seq = f.seq;
+    cur.utime = f.utime;
+    cur.depth_utime = f.depth_utime;
+    cur.depth = f.depth;
+    cur.has_detection = false;
+    const auto tg = Clock::now();
+    cv::cvtColor(f.rgb, cur.grey, cv::COLOR_BGR2GRAY);
+    r.times.detect = msSince(tg);
+    r = processImpl(std::move(cur), r.times.detect, &f);
+    r.times.total = msSince(t0);
+    return r;
+  }
+  r = processImpl(detect(f), 0.0, &f);
   r.times.total = msSince(t0);
   return r;
 }
 
-FrameResult Odometry::processFeatures(FrameFeatures cur) {
+VoParams Odometry::detectionParams() const {
+  VoParams det = params_;
+  if (params_.detect_floor_tau > 0 && params_.detect_floor_tau < params_.tau_a) det.tau_a = params_.detect_floor_tau;
+  return det;
+}
+
+std::shared_ptr<const FrameFeatures> Odometry::detectFloor(const Frame& f) const {
+  return std::make_shared<const FrameFeatures>(extractFeatures(f, cam_, detectionParams()));
+}
+
+FrameFeatures Odometry::selectForParams(const FrameFeatures& all) const {
+  const bool floor = params_.detect_floor_tau > 0 && params_.detect_floor_tau < params_.tau_a;
+  FrameFeatures feats = floor ? selectByResponse(all, params_.tau_a) : all;
+  feats.detect_ms = all.detect_ms;
+  feats.depth_ms = all.depth_ms;
+  return feats;
+}
+
+FrameFeatures Odometry::detect(const Frame& f) {
+  auto all = detectFloor(f);
+  last_detection_ = all;
+  return selectForParams(*all);
+}
+
+const Frame* Odometry::pendingKeyframe() const {
+  return pending_ && !pending_->f.has_detection && !provided_ ? &pending_->frame : nullptr;
+}
+
+uint64_t Odometry::pendingKeyframeDue() const { return pending_ ? pending_->due_seq : 0; }
+
+void Odometry::provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all) {
+  if (pending_ && all && all->seq == pending_->f.seq) provided_ = std::move(all);
+}
+
+FrameResult Odometry::processFeatures(FrameFeatures cur) { return processImpl(std::move(cur), 0.0, nullptr); }
+
+FrameResult Odometry::processImpl(FrameFeatures cur, double grey_ms, const Frame* frame) {
   const auto t0 = Clock::now();
   FrameResult r;
   r.seq = cur.seq;
   r.utime = cur.utime;
   r.params_version = params_version_;
-  r.times.detect = cur.detect_ms;
-  r.times.depth = cur.depth_ms;
-  r = params_.vo_method() == VoMethod::kPaper ? track(std::move(cur), r) : trackKeyframe(std::move(cur), r);
+  r.times.detect = cur.has_detection ? cur.detect_ms : grey_ms;
+  r.times.depth = cur.has_detection ? cur.depth_ms : 0.0;
+  const double before = r.times.detect + r.times.depth;
+  r = params_.vo_method() == VoMethod::kPaper ? track(std::move(cur), r) : trackKeyframe(std::move(cur), r, frame);
   T_world_last_ = r.T_world_cur;
-  r.times.total = r.times.detect + r.times.depth + msSince(t0);
+  // Stage times measured inside (lazy detection, flow) are already in r.times.detect / depth.
+  r.times.total = before + msSince(t0);
   return r;
 }
 
@@ -256,10 +309,19 @@ void Odometry::syncDepth(FrameFeatures& f) const {
 Odometry::Estimate Odometry::estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
                                       const Eigen::Isometry3d* prior, std::mt19937_64& rng) const {
   const VoParams& p = params_;
-  Estimate e;
   auto t = Clock::now();
   const std::vector<Match> matches = matcher_ ? matcher_(ref.f, cur, p.max_hamming) : crossCheckMatch(ref.f, cur, p.max_hamming);
-  e.match_ms = msSince(t);
+  const double match_ms = msSince(t);
+  Estimate e = estimatePairs(ref, cur, matches, cov_cur, prior, rng);
+  e.match_ms += match_ms;
+  return e;
+}
+
+Odometry::Estimate Odometry::estimatePairs(const Reference& ref, const FrameFeatures& cur, const std::vector<Match>& matches,
+                                           const std::vector<Eigen::Matrix3d>& cov_cur, const Eigen::Isometry3d* prior,
+                                           std::mt19937_64& rng) const {
+  const VoParams& p = params_;
+  Estimate e;
   e.matched = static_cast<int>(matches.size());
   if (e.matched < p.min_inliers) {
     e.status = VoStatus::kInsufficientMatches;
@@ -278,7 +340,7 @@ Odometry::Estimate Odometry::estimate(const Reference& ref, const FrameFeatures&
     cd[k] = ref.cov[matches[k].prev];
     var[k] = cs[k].trace() + cd[k].trace();
   }
-  t = Clock::now();
+  auto t = Clock::now();
   MsacOptions mo;
   mo.threshold_sigma = p.msac_threshold;
   mo.max_iterations = p.msac_iterations;
@@ -300,6 +362,14 @@ Odometry::Estimate Odometry::estimate(const Reference& ref, const FrameFeatures&
   e.refine_ms = msSince(t);
   e.T_ref_cur = rr.T;
   e.inliers = static_cast<int>(rr.inliers.size());
+  if (e.inliers < p.min_inliers || e.inliers < p.min_inlier_ratio * static_cast<double>(n)) {
+    // Few pairs agree on one motion: a textureless or blank view, or flow that slid off.
+    e.status = VoStatus::kRansacFailed;
+    e.why = "refinement: " + std::to_string(e.inliers) + " inliers of " + std::to_string(n) + " pairs with keyframe " +
+            std::to_string(ref.f.seq) + ", need " + std::to_string(p.min_inliers) + " and a fraction " +
+            std::to_string(p.min_inlier_ratio);
+    return e;
+  }
   e.residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
   e.pairs.reserve(rr.inliers.size());
   for (int k : rr.inliers) e.pairs.emplace_back(matches[k].prev, matches[k].cur);
@@ -330,10 +400,88 @@ void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const
   e->residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
 }
 
-FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
+FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
+                                  std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid) const {
   const VoParams& p = params_;
-  r.n_detected = cur.n_detected;
-  r.n_with_depth = cur.size();
+  const cv::Size win(p.flow_window_px, p.flow_window_px);
+  if (kf.pyramid.empty()) cv::buildOpticalFlowPyramid(kf.f.grey, kf.pyramid, win, p.flow_levels);
+  cv::buildOpticalFlowPyramid(cur.grey, *cur_pyramid, win, p.flow_levels);
+
+  const int n = kf.f.size();
+  std::vector<cv::Point2f> from(n), to(n);
+  const Eigen::Isometry3d T_cur_kf = T_kf_cur_pred ? T_kf_cur_pred->inverse() : Eigen::Isometry3d::Identity();
+  for (int i = 0; i < n; ++i) {
+    from[i] = kf.f.keypoints[i].pt;
+    to[i] = from[i];
+    if (!T_kf_cur_pred) continue;
+    // Seed with the predicted motion as a shift of the keyframe pixel (lens distortion barely
+    // changes a shift).
+    const Eigen::Vector3d q = T_cur_kf * kf.f.points[i];
+    if (q.z() <= 0.05) continue;
+    const Eigen::Vector2d shift = cam_.project(q) - cam_.project(kf.f.points[i]);
+    to[i] = from[i] + cv::Point2f(static_cast<float>(shift.x()), static_cast<float>(shift.y()));
+  }
+  std::vector<uchar> ok;
+  std::vector<float> err;
+  const cv::TermCriteria stop(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 20, 0.03);
+  if (n > 0)
+    cv::calcOpticalFlowPyrLK(kf.pyramid, *cur_pyramid, from, to, ok, err, win, p.flow_levels, stop,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+  if (n > 0 && p.flow_check_px > 0) {
+    std::vector<cv::Point2f> back = from;
+    std::vector<uchar> ok_back;
+    cv::calcOpticalFlowPyrLK(*cur_pyramid, kf.pyramid, to, back, ok_back, err, win, p.flow_levels, stop,
+                             cv::OPTFLOW_USE_INITIAL_FLOW);
+    const double bound2 = p.flow_check_px * p.flow_check_px;
+    for (int i = 0; i < n; ++i) {
+      const cv::Point2f d = back[i] - from[i];
+      if (!ok_back[i] || d.dot(d) > bound2) ok[i] = 0;
+    }
+  }
+  std::vector<cv::Point2f> px;
+  std::vector<int> index;
+  px.reserve(n);
+  index.reserve(n);
+  for (int i = 0; i < n; ++i)
+    if (ok[i]) {
+      px.push_back(to[i]);
+      index.push_back(i);
+    }
+
+  FrameFeatures out;
+  out.seq = cur.seq;
+  out.utime = cur.utime;
+  out.depth_utime = cur.depth_utime;
+  out.depth = cur.depth;
+  out.grey = cur.grey;
+  out.tau_a = kf.f.tau_a;
+  std::vector<int> keep;
+  liftWithDepth(px, cur.depth, cam_, p, &keep, &out.points);
+  out.keypoints.reserve(keep.size());
+  pairs->clear();
+  pairs->reserve(keep.size());
+  for (size_t j = 0; j < keep.size(); ++j) {
+    const int i = index[keep[j]];
+    cv::KeyPoint k = kf.f.keypoints[i];
+    k.pt = px[keep[j]];
+    out.keypoints.push_back(k);
+    pairs->push_back({i, static_cast<int>(j), 0});
+  }
+  out.n_detected = n;
+  return out;
+}
+
+FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame) {
+  const VoParams& p = params_;
+  // `cur` may hold only the frame's images (optical-flow frames from process()); detection then
+  // runs here, only when the frame needs keypoints of its own.
+  auto ensureDetected = [&]() {
+    if (cur.has_detection || !frame) return;
+    FrameFeatures d = detect(*frame);
+    r.times.detect += d.detect_ms;
+    r.times.depth += d.depth_ms;
+    cur = std::move(d);
+  };
 
   // Constant-velocity prediction of this frame's pose from the last pose.
   const bool have_velocity = p.motion_prior && velocity_dt_us_ > 0 && last_utime_ > 0;
@@ -345,7 +493,48 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
   }
   last_utime_ = cur.utime;
 
+  auto makeReference = [&](FrameFeatures f, const Eigen::Isometry3d& T_world, std::vector<Eigen::Matrix3d> cov,
+                           std::vector<cv::Mat> pyramid) {
+    Reference k{std::move(f), T_world, std::move(cov), std::move(pyramid)};
+    if (k.cov.empty()) k.cov = covariances(k.f);
+    return k;
+  };
+
+  if (pending_ && kf_ && cur.seq >= pending_->due_seq) {
+    // The deferred keyframe is due: its detection (handed in, or made now), moved to its capture
+    // time with the motion of its own frame.
+    Pending pk = std::move(*pending_);
+    pending_.reset();
+    FrameFeatures f;
+    if (pk.f.has_detection) {
+      f = std::move(pk.f);
+    } else {
+      std::shared_ptr<const FrameFeatures> all = std::move(provided_);
+      if (!all || all->seq != pk.f.seq || pk.params_version != params_version_) all = detectFloor(pk.frame);
+      f = selectForParams(*all);
+      r.times.detect += all->detect_ms;
+      r.times.depth += all->depth_ms;
+    }
+    provided_.reset();
+    if (f.size() >= p.min_inliers) {
+      if (pk.velocity_dt_us > 0) {
+        const Eigen::Isometry3d v_saved = velocity_;
+        const int64_t dt_saved = velocity_dt_us_;
+        velocity_ = pk.velocity;
+        velocity_dt_us_ = pk.velocity_dt_us;
+        syncDepth(f);
+        velocity_ = v_saved;
+        velocity_dt_us_ = dt_saved;
+      }
+      kf_ = makeReference(std::move(f), pk.T_world, {}, std::move(pk.pyramid));
+      prev_ = kf_;
+    }
+  }
+
   if (!kf_) {
+    ensureDetected();
+    r.n_detected = cur.n_detected;
+    r.n_with_depth = cur.size();
     r.T_world_cur = T_world_ref_;  // the initial pose
     if (cur.size() < p.min_inliers) {
       r.status = VoStatus::kInsufficientFeatures;
@@ -355,17 +544,83 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
     r.status = VoStatus::kFirstFrame;
     r.ref_seq = cur.seq;
     r.is_keyframe = true;
-    Reference k{std::move(cur), T_world_ref_, {}};
-    k.cov = covariances(k.f);
-    prev_ = k;
-    kf_ = std::move(k);
+    kf_ = makeReference(std::move(cur), T_world_ref_, {}, {});
+    prev_ = kf_;
+    T_world_prev_ = T_world_ref_;
+    prev_utime_ = kf_->f.utime;
     return r;
   }
   r.ref_seq = kf_->f.seq;
+  std::mt19937_64 rng(frameSeed(p.seed, cur.seq));
+  auto priorFrom = [&](const Reference& ref) { return Eigen::Isometry3d(ref.T_world.inverse() * T_world_pred); };
+  const bool resync = cam_.rolling_shutter_ms > 0 || (p.depth_sync && cur.depth_utime != 0);
 
-  const std::vector<Eigen::Vector3d> raw_points = cur.points;
-  if (have_velocity) syncDepth(cur);
-  std::vector<Eigen::Matrix3d> cov_cur = covariances(cur);
+  // The features the motion is estimated from: tracked by optical flow, or detected and matched.
+  FrameFeatures tracked;
+  std::vector<Eigen::Vector3d> tracked_raw;
+  std::vector<cv::Mat> cur_pyramid;
+  Estimate e;
+  const Reference* used = &*kf_;
+  bool from_flow = false;
+  if (p.track_flow && !cur.grey.empty() && !kf_->f.grey.empty()) {
+    Eigen::Isometry3d prior = priorFrom(*kf_);
+    std::vector<Match> pairs;
+    auto t = Clock::now();
+    tracked = trackFlow(*kf_, cur, have_velocity ? &prior : nullptr, &pairs, &cur_pyramid);
+    r.times.detect += msSince(t);
+    t = Clock::now();
+    if (resync) tracked_raw = tracked.points;
+    if (have_velocity) syncDepth(tracked);
+    r.times.depth += msSince(t);
+    e = estimatePairs(*kf_, tracked, pairs, covariances(tracked), have_velocity ? &prior : nullptr, rng);
+    from_flow = e.ok;
+  }
+  // Detection and matching: every frame without flow; with flow, when tracking failed or left too
+  // few inliers (the frame will become a keyframe and needs keypoints of its own anyway).
+  std::vector<Eigen::Vector3d> raw_points;  // cur's points before synchronisation (when cur_synced)
+  bool cur_synced = false;
+  std::vector<Eigen::Matrix3d> cov_cur;
+  if (!from_flow || e.inliers < p.kf_min_inliers) {
+    ensureDetected();
+    r.n_detected = cur.n_detected;
+    r.n_with_depth = cur.size();
+    if (have_velocity && resync) {
+      raw_points = cur.points;
+      syncDepth(cur);
+      cur_synced = true;
+    }
+    cov_cur = covariances(cur);
+    if (cur.size() >= p.min_inliers) {
+      Eigen::Isometry3d prior = priorFrom(*kf_);
+      Estimate em = estimate(*kf_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
+      if (!em.ok && prev_ && prev_->f.seq != kf_->f.seq) {
+        // The keyframe is out of reach: try the last frame with keypoints.
+        prior = priorFrom(*prev_);
+        Estimate e2 = estimate(*prev_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
+        if (e2.ok) {
+          e2.match_ms += em.match_ms;
+          e2.msac_ms += em.msac_ms;
+          em = std::move(e2);
+          used = &*prev_;
+        }
+      }
+      if (em.ok && (!from_flow || em.inliers > e.inliers)) {
+        e = std::move(em);
+        from_flow = false;
+      } else if (!from_flow) {
+        e = std::move(em);
+      }
+    } else if (!from_flow) {
+      e = Estimate{};
+      e.status = VoStatus::kInsufficientFeatures;
+      e.why = std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers);
+    }
+  } else {
+    r.n_detected = tracked.n_detected;
+    r.n_with_depth = tracked.size();
+  }
+  if (from_flow) used = &*kf_;
+
   auto fail = [&](VoStatus s, std::string why) {
     r.status = s;
     r.reason = std::move(why);
@@ -373,10 +628,12 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
     // failures keep coming: then this frame becomes the keyframe at the carried pose.
     r.T_world_cur = T_world_pred;
     r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
-    if (++failed_streak_ > p.max_failed_streak && cur.size() >= p.min_inliers) {
-      Reference k{std::move(cur), T_world_pred, cov_cur};
-      prev_ = k;
-      kf_ = std::move(k);
+    if (++failed_streak_ > p.max_failed_streak && cur.has_detection && cur.size() >= p.min_inliers) {
+      kf_ = makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid));
+      pending_.reset();
+      prev_ = kf_;
+      T_world_prev_ = T_world_pred;
+      prev_utime_ = r.utime;
       failed_streak_ = 0;
       velocity_dt_us_ = 0;
       r.reference_reset = true;
@@ -384,25 +641,6 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
     }
     return r;
   };
-  if (cur.size() < p.min_inliers)
-    return fail(VoStatus::kInsufficientFeatures, std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers));
-
-  std::mt19937_64 rng(frameSeed(p.seed, cur.seq));
-  auto priorFrom = [&](const Reference& ref) { return Eigen::Isometry3d(ref.T_world.inverse() * T_world_pred); };
-  Eigen::Isometry3d prior = priorFrom(*kf_);
-  Estimate e = estimate(*kf_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
-  const Reference* used = &*kf_;
-  if (!e.ok && prev_ && prev_->f.seq != kf_->f.seq) {
-    // The keyframe is out of reach: try the last tracked frame.
-    prior = priorFrom(*prev_);
-    Estimate e2 = estimate(*prev_, cur, cov_cur, have_velocity ? &prior : nullptr, rng);
-    if (e2.ok) {
-      e2.match_ms += e.match_ms;
-      e2.msac_ms += e.msac_ms;
-      e = std::move(e2);
-      used = &*prev_;
-    }
-  }
   r.times.match = e.match_ms;
   r.times.ransac1 = e.msac_ms;
   r.times.refine = e.refine_ms;
@@ -413,17 +651,22 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
 
   // The points were synchronised with the predicted velocity; with the estimated one they move
   // a little: synchronise again and refine once more.
-  if (prev_ && cur.utime > prev_->f.utime && (cam_.rolling_shutter_ms > 0 || (p.depth_sync && cur.depth_utime != 0))) {
+  const bool forward = r.utime > prev_utime_;
+  auto syncWith = [&](const Eigen::Isometry3d& T_world_cur, FrameFeatures* f) {
     const Eigen::Isometry3d v_saved = velocity_;
     const int64_t dt_saved = velocity_dt_us_;
-    velocity_ = prev_->T_world.inverse() * (used->T_world * e.T_ref_cur);
-    velocity_dt_us_ = cur.utime - prev_->f.utime;
-    cur.points = raw_points;
-    syncDepth(cur);
-    cov_cur = covariances(cur);
-    refineAgain(*used, cur, cov_cur, &e);
+    velocity_ = T_world_prev_.inverse() * T_world_cur;
+    velocity_dt_us_ = r.utime - prev_utime_;
+    syncDepth(*f);
     velocity_ = v_saved;
     velocity_dt_us_ = dt_saved;
+  };
+  if (forward && resync) {
+    FrameFeatures& est = from_flow ? tracked : cur;
+    if (from_flow) est.points = tracked_raw;
+    else if (cur_synced) est.points = raw_points;
+    syncWith(used->T_world * e.T_ref_cur, &est);
+    refineAgain(*used, est, covariances(est), &e);
   }
 
   r.status = VoStatus::kSuccess;
@@ -431,17 +674,58 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r) {
   r.T_ref_cur = e.T_ref_cur;
   r.T_world_cur = used->T_world * e.T_ref_cur;
   r.residual_rms_m = e.residual_rms_m;
-  if (prev_ && cur.utime > prev_->f.utime) {
-    velocity_ = prev_->T_world.inverse() * r.T_world_cur;
-    velocity_dt_us_ = cur.utime - prev_->f.utime;
-  }
-  const bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers;
-  Reference c{std::move(cur), r.T_world_cur, cov_cur};
-  if (new_kf) {
-    kf_ = c;
+  r.n_loop2 = e.inliers;
+  bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers;
+  if (new_kf && from_flow && p.keyframe_delay > 0 && (cur.has_detection || frame)) {
+    // Deferred keyframe: tracking stays on the old keyframe for keyframe_delay more frames, and
+    // this frame's detection can run meanwhile, off the tracking path (pendingKeyframe()).
+    Pending pk;
+    if (cur.has_detection && cur_synced) cur.points = raw_points;
+    pk.f = std::move(cur);
+    if (!pk.f.has_detection) pk.frame = *frame;  // shares the pixels
+    pk.T_world = r.T_world_cur;
+    pk.pyramid = std::move(cur_pyramid);
+    if (forward) {
+      pk.velocity = T_world_prev_.inverse() * r.T_world_cur;
+      pk.velocity_dt_us = r.utime - prev_utime_;
+    }
+    pk.due_seq = r.seq + static_cast<uint64_t>(p.keyframe_delay);
+    pk.params_version = params_version_;
+    pending_ = std::move(pk);
+    provided_.reset();
     r.is_keyframe = true;
+    new_kf = false;
+  } else if (new_kf) {
+    ensureDetected();
   }
-  prev_ = std::move(c);
+  // A view with too few keypoints of its own cannot serve as a reference: keep the old one.
+  const bool can_reference = !r.is_keyframe && cur.has_detection && cur.size() >= p.min_inliers;
+  if (!can_reference) new_kf = false;
+  if (can_reference && (new_kf || !from_flow)) {
+    if (from_flow) {
+      // The motion came from the tracked points; the new keyframe's own keypoints follow the
+      // estimated motion.
+      ensureDetected();
+      if (cur_synced) cur.points = raw_points;
+      if (forward) syncWith(r.T_world_cur, &cur);
+      cov_cur = covariances(cur);
+    } else if (forward && resync) {
+      cov_cur = covariances(cur);
+    }
+    Reference c = makeReference(std::move(cur), r.T_world_cur, cov_cur, std::move(cur_pyramid));
+    if (new_kf) {
+      kf_ = c;
+      pending_.reset();  // a newer keyframe replaces the one waiting
+      r.is_keyframe = true;
+    }
+    prev_ = std::move(c);
+  }
+  if (forward) {
+    velocity_ = T_world_prev_.inverse() * r.T_world_cur;
+    velocity_dt_us_ = r.utime - prev_utime_;
+  }
+  T_world_prev_ = r.T_world_cur;
+  prev_utime_ = r.utime;
   failed_streak_ = 0;
   return r;
 }

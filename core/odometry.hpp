@@ -55,7 +55,7 @@ const char* toString(VoStatus s);
 
 /// Per-stage wall time of one frame, milliseconds.
 struct StageTimesMs {
-  double detect = 0;   ///< AKAZE detection + description
+  double detect = 0;   ///< AKAZE detection + description (keyframe method: + optical-flow tracking)
   double depth = 0;    ///< depth check and back-projection
   double match = 0;    ///< cross-checked Hamming matching
   double ransac1 = 0;  ///< RANSAC loop 1
@@ -121,15 +121,49 @@ class Odometry {
   std::shared_ptr<const FrameFeatures> lastDetection() const { return last_detection_; }
   void reset();
 
+  /// Keyframe method with optical flow and keyframe_delay > 0: the frame chosen as the next
+  /// keyframe, waiting for its detection (nullptr when none is waiting or it was handed in).
+  /// A caller with a spare core may run extractFeatures(*pendingKeyframe(), camera(),
+  /// detectionParams()) on a copy meanwhile and hand the result to provideKeyframeDetection()
+  /// before the frame seq pendingKeyframeDue() is processed; otherwise that frame's process()
+  /// detects it. Either way the trajectory is the same.
+  const Frame* pendingKeyframe() const;
+  uint64_t pendingKeyframeDue() const;
+  /// The parameters a detection is made with (tau_a at detect_floor_tau when that is set).
+  VoParams detectionParams() const;
+  /// Ignored unless it is the detection of the pending keyframe's frame.
+  void provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all);
+
  private:
+  /// `grey_ms`: time already spent on `cur` when it holds only images.
+  FrameResult processImpl(FrameFeatures cur, double grey_ms, const Frame* frame);
   FrameResult track(FrameFeatures cur, FrameResult r);
-  FrameResult trackKeyframe(FrameFeatures cur, FrameResult r);
+  /// `frame` (may be null) lets the keyframe method detect lazily when `cur` holds only images.
+  FrameResult trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame);
+  /// AKAZE on the frame as process() does it (detect_floor_tau, lastDetection()).
+  FrameFeatures detect(const Frame& f);
+  std::shared_ptr<const FrameFeatures> detectFloor(const Frame& f) const;
+  /// The keypoints of a floor detection that pass tau_a.
+  FrameFeatures selectForParams(const FrameFeatures& all) const;
+
+  /// A frame chosen as keyframe, adopted keyframe_delay frames later.
+  struct Pending {
+    FrameFeatures f;  ///< its detection, or only its images (then `frame` is kept to detect)
+    Frame frame;
+    Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
+    std::vector<cv::Mat> pyramid;
+    Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  ///< the motion into its frame, for depth sync
+    int64_t velocity_dt_us = 0;
+    uint64_t due_seq = 0;
+    int params_version = 0;
+  };
 
   /// Keyframe method: a reference's features with its pose and per-point covariances.
   struct Reference {
     FrameFeatures f;
     Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
     std::vector<Eigen::Matrix3d> cov;
+    std::vector<cv::Mat> pyramid;  ///< optical-flow pyramid of f.grey (built on first use)
   };
   struct Estimate {
     bool ok = false;
@@ -143,6 +177,14 @@ class Odometry {
   };
   Estimate estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
                     const Eigen::Isometry3d* prior, std::mt19937_64& rng) const;
+  /// MSAC and refinement on given (reference, current) pairs.
+  Estimate estimatePairs(const Reference& ref, const FrameFeatures& cur, const std::vector<Match>& pairs,
+                         const std::vector<Eigen::Matrix3d>& cov_cur, const Eigen::Isometry3d* prior, std::mt19937_64& rng) const;
+  /// The keyframe's keypoints tracked into `cur` by pyramidal Lucas-Kanade, seeded with the
+  /// predicted T_kf_cur (none: zero flow), kept where the current depth is valid. `pairs` gets
+  /// (keyframe index, tracked index); the current pyramid is returned for reuse as a keyframe's.
+  FrameFeatures trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
+                          std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid) const;
   std::vector<Eigen::Matrix3d> covariances(const FrameFeatures& f) const;
   void syncDepth(FrameFeatures& f) const;
   /// Refines `e` again on its inlier pairs with the current frame's points re-synchronised.
@@ -163,6 +205,10 @@ class Odometry {
   std::optional<Reference> prev_;  ///< the last frame with a motion estimate (fallback reference)
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev_cur of the last tracked step
   int64_t velocity_dt_us_ = 0;     ///< its time span (0: no velocity yet)
+  Eigen::Isometry3d T_world_prev_ = Eigen::Isometry3d::Identity();  ///< pose of the last frame with a motion estimate
+  int64_t prev_utime_ = 0;         ///< its capture time
+  std::optional<Pending> pending_;
+  std::shared_ptr<const FrameFeatures> provided_;  ///< handed-in detection of the pending keyframe
   int64_t last_utime_ = 0;
 };
 

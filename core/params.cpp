@@ -38,6 +38,12 @@ const std::vector<ParamSpec>& paramTable() {
       {"pixel_noise_px", "px", 0.05, 20.0, &VoParams::pixel_noise_px, "keyframe method: keypoint localisation noise at the finest scale", false},
       {"motion_prior", "", 0, 1, &VoParams::motion_prior, "keyframe method: 1 = constant-velocity prior (hypothesis + bridge over failed frames)", false},
       {"depth_sync", "", 0, 1, &VoParams::depth_sync, "keyframe method: 1 = move keypoint depth to the colour image's capture time (unsynchronised streams)", false},
+      {"min_inlier_ratio", "ratio", 0.0, 1.0, &VoParams::min_inlier_ratio, "keyframe method: an estimate whose refined inliers are a smaller fraction of its pairs fails", false},
+      {"keyframe_delay", "frames", 0, 10, &VoParams::keyframe_delay, "keyframe method with flow: a new keyframe is adopted this many frames after it was chosen (its detection can run meanwhile)", false},
+      {"track_flow", "", 0, 1, &VoParams::track_flow, "keyframe method: 1 = track the keyframe's keypoints by optical flow, detect only for new keyframes; 0 = detect and match every frame", false},
+      {"flow_window_px", "px", 5, 61, &VoParams::flow_window_px, "keyframe method: optical-flow window side", false},
+      {"flow_levels", "", 0, 6, &VoParams::flow_levels, "keyframe method: optical-flow pyramid levels above the image", false},
+      {"flow_check_px", "px", 0.0, 10.0, &VoParams::flow_check_px, "keyframe method: forward-backward flow check bound (0 = off)", false},
   };
   return k;
 }

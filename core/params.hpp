@@ -67,6 +67,20 @@ struct VoParams {
   /// (the keypoint's pixel is the colour image's) with the constant-velocity motion; matters
   /// where the streams are not synchronised (Kinect v1 / TUM fr1: offsets of +-15 ms).
   int depth_sync = 1;
+  /// An estimate fails when its refined inliers are fewer than this fraction of its pairs
+  /// (matches or tracks): few pairs agreeing on a motion is a blank or textureless view, not motion.
+  double min_inlier_ratio = 0.1;
+  /// 1: between keyframes, the keyframe's keypoints are tracked into each frame by pyramidal
+  /// Lucas-Kanade (seeded by the motion prior) instead of detecting and matching AKAZE; AKAZE runs
+  /// only when a frame becomes a keyframe (or tracking fails). 0: detect and match every frame.
+  int track_flow = 1;
+  /// With track_flow: a frame chosen as keyframe is adopted this many frames later, so that its
+  /// AKAZE detection can run beside tracking (the runtime does it on the other core); 0 = detect
+  /// and adopt at once, on the tracking path.
+  int keyframe_delay = 2;
+  int flow_window_px = 21;        ///< Lucas-Kanade window side, pixels
+  int flow_levels = 3;            ///< pyramid levels above the full image
+  double flow_check_px = 0.0;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

@@ -2,6 +2,7 @@
 // the RGB-D noise model, and the whole method on rendered frames with known trajectories
 // (recovery within the noise, keyframe switching, a failed frame bridged by the motion
 // prior, determinism per seed).
+#include "core/features.hpp"
 #include "core/kabsch.hpp"
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
@@ -96,7 +97,8 @@ Run runVo(const Rendered& s, const VoParams& p, int corrupt = -1) {
   Run out;
   for (const Frame& f0 : s.frames) {
     Frame f = f0;
-    if (static_cast<int>(f.seq) == corrupt) f.rgb = cv::Mat::zeros(f.rgb.size(), f.rgb.type());  // no keypoints
+    // A new buffer: assigning cv::Mat::zeros would write into the shared rendered image.
+    if (static_cast<int>(f.seq) == corrupt) f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));  // no keypoints
     out.res.push_back(odo.process(f));
     out.est.push_back({f.utime * 1e-6, out.res.back().T_world_cur});
   }
@@ -226,4 +228,44 @@ TEST_CASE("keyframe method is deterministic per seed") {
   p.seed = 3;
   const Run a = runVo(s, p), b = runVo(s, p);
   for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == b.est[i].T_world_cam.matrix());
+}
+
+TEST_CASE("optical-flow tracking detects only for keyframes and keeps the accuracy of matching every frame") {
+  const Rendered& s = textured90();
+  VoParams flow;  // defaults: keyframes tracked by optical flow
+  REQUIRE(flow.track_flow == 1);
+  VoParams match = flow;
+  match.track_flow = 0;
+  Odometry odo(s.cam, flow);
+  Run run;
+  int detected = 0, keyframes = 0;
+  for (const Frame& f : s.frames) {
+    run.res.push_back(odo.process(f));
+    run.est.push_back({f.utime * 1e-6, run.res.back().T_world_cur});
+    detected += odo.lastDetection() != nullptr;
+    keyframes += run.res.back().is_keyframe;
+    CHECK(run.res.back().status != VoStatus::kRansacFailed);
+  }
+  const double ate_flow = computeAte(s.gt, run.est).rmse_m;
+  const double ate_match = computeAte(s.gt, runVo(s, match).est).rmse_m;
+  INFO("ATE flow " << ate_flow << " m, matching every frame " << ate_match << " m; " << detected << " detections, "
+                   << keyframes << " keyframes in " << s.frames.size() << " frames");
+  CHECK(ate_flow < 0.006);
+  CHECK(ate_flow < 1.5 * ate_match + 0.001);
+  // AKAZE ran on the keyframes (and on frames whose tracking left too few inliers), not on every frame.
+  CHECK(detected >= keyframes);
+  CHECK(detected < static_cast<int>(s.frames.size()) / 4);
+}
+
+TEST_CASE("optical-flow tracking from precomputed features gives process()'s trajectory") {
+  const Rendered& s = textured90();
+  VoParams p;
+  Odometry live(s.cam, p), cached(s.cam, p);
+  for (const Frame& f : s.frames) {
+    const FrameResult a = live.process(f);
+    const FrameResult b = cached.processFeatures(extractFeatures(f, s.cam, p));
+    CHECK(a.status == b.status);
+    CHECK(a.is_keyframe == b.is_keyframe);
+    CHECK(a.T_world_cur.matrix() == b.T_world_cur.matrix());
+  }
 }

@@ -97,8 +97,11 @@ class StreamSource : public FrameSource {
 };
 
 VoParams testParams() {
-  VoParams p;  // manual: tau_a 0.002
+  VoParams p;  // the keyframe method, tau_a 0.002
   p.min_depth_m = 0.3;
+  // Detection on every frame: these tests follow the live detections into the window. The
+  // optical-flow path (frames the live VO did not detect) has its own test at the end.
+  p.track_flow = 0;
   return p;
 }
 
@@ -606,4 +609,31 @@ TEST_CASE("When the scene is rich again, a restore check brings back the off-lin
   CHECK(it->trigger_seq >= 10 + static_cast<uint64_t>(L.opt.window) - 1);  // a whole window of rich frames first
   CHECK(L.vo->params().tau_a == Approx(L.offline.tau_a));
   CHECK(L.tuner->counters().restore_checks >= 1);
+}
+
+TEST_CASE("Frames the live VO tracked by optical flow enter the window and are detected by the job", "[online]") {
+  DirectLoop L;
+  L.offline.track_flow = 1;
+  L.opt.trigger_survivors = 100000;  // every tracked frame triggers
+  L.start();
+  int undetected = 0;
+  for (int i = 0; i < 10; ++i) {
+    L.step(i);
+    undetected += L.vo->lastDetection() == nullptr;
+  }
+  L.waitIdle();
+  L.tuner->shutdown();
+  REQUIRE(undetected > 0);  // the live VO skipped detection on tracked frames
+  const auto jobs = L.tuner->jobs();
+  REQUIRE(!jobs.empty());
+  bool evaluated = false;
+  for (const auto& j : jobs) {
+    INFO("job " << j.job_id << ": " << j.window_frames << " frames, " << j.evaluations << " evaluations, " << j.message);
+    CHECK_FALSE(j.aborted);
+    if (!j.restore && j.evaluations > 0 && std::isfinite(j.fitness_before)) {
+      evaluated = true;
+      CHECK(j.redetections > 0);  // the job detected the frames the VO tracked
+    }
+  }
+  CHECK(evaluated);
 }

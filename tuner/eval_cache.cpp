@@ -60,6 +60,7 @@ FrameFeatures selectByResponseFast(const FrameFeatures& all, double tau_a) {
   out.utime = all.utime;
   out.depth_utime = all.depth_utime;
   out.depth = all.depth;
+  out.grey = all.grey;
   out.tau_a = tau_a;
   const float tau = static_cast<float>(tau_a);
   size_t n_resp = 0;

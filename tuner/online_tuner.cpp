@@ -409,7 +409,9 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.akaze_octaves = in_force.akaze_octaves;
   wf.akaze_sublevels = in_force.akaze_sublevels;
   wf.akaze_diffusivity = in_force.akaze_diffusivity;
-  if (opt_.knob != SecondKnob::kNone) wf.frame = std::make_shared<const Frame>(frame);  // shares the pixels
+  if (opt_.knob != SecondKnob::kNone || !wf.detection) wf.frame = std::make_shared<const Frame>(frame);  // shares the pixels
+  if (!wf.detection)  // an optical-flow frame: the tuning job detects it at the live floor
+    wf.detect_tau = in_force.detect_floor_tau > 0 ? std::min(in_force.detect_floor_tau, in_force.tau_a) : in_force.tau_a;
   wf.status = r.status;
   wf.survivors = r.survivors();
   wf.params_version = r.params_version;
@@ -618,11 +620,14 @@ void OnlineTuner::runJob(const Job& job) {
     rec.fitness_before = f_before;
     rec.survivors_before = s_before.mean_survivors;
 
-    double detect_ms = 0;
-    for (const auto& f : job.window) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
+    // The slowest detection of a window frame: the live one, or the job's own for frames the live VO
+    // tracked by optical flow.
+    const WindowEvaluator::Stats st0 = ev.stats();
+    double detect_ms = st0.detections > 0 ? st0.detect_ms / static_cast<double>(st0.detections) : 0.0;
+    for (const auto& f : job.window)
+      if (f.detection) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
     // First guess of a candidate's time: the scoring above without the tables it built (later
     // candidates reuse them), with a margin; replaced by measured times after the first candidate.
-    const WindowEvaluator::Stats st0 = ev.stats();
     const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
     JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, first_estimate_ms, detect_ms, opt_.nice, opt_.cpu);
 

@@ -11,7 +11,7 @@ FrameWindow::FrameWindow(size_t capacity) : capacity_(capacity) {
 }
 
 void FrameWindow::push(WindowFrame f) {
-  if (!f.detection) return;
+  if (!f.detection && !f.frame) return;
   std::lock_guard<std::mutex> lk(mu_);
   if (!frames_.empty() && f.seq <= frames_.back().seq) frames_.clear();  // stream restarted
   frames_.push_back(std::move(f));

@@ -38,8 +38,12 @@ struct WindowFrame {
   int survivors = 0;                               ///< live n_loop2
   int params_version = 0;                          ///< live parameter version of the frame
 
-  /// Floor threshold of `detection` (0 when there is none).
-  double floorTau() const { return detection ? detection->tau_a : 0.0; }
+  /// Threshold a tuning job detects this frame at when it has no `detection` (an optical-flow
+  /// frame of the keyframe method: the live VO did not detect it); `frame` is then kept.
+  double detect_tau = 0;
+
+  /// Floor threshold of `detection` (detect_tau when there is none).
+  double floorTau() const { return detection ? detection->tau_a : detect_tau; }
 };
 
 class FrameWindow {
@@ -47,8 +51,8 @@ class FrameWindow {
   /// Keeps the last `capacity` frames (>= 2). Throws std::invalid_argument otherwise.
   explicit FrameWindow(size_t capacity);
 
-  /// Appends a frame, evicting the oldest when full. A frame without detection is ignored
-  /// (it could not be evaluated). Frames must come in increasing seq.
+  /// Appends a frame, evicting the oldest when full. A frame with neither a detection nor its raw
+  /// frame is ignored (it could not be evaluated). Frames must come in increasing seq.
   void push(WindowFrame f);
   /// The frames, oldest first (copies of shared pointers; the window may move on meanwhile).
   std::vector<WindowFrame> snapshot() const;

@@ -114,11 +114,27 @@ WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIn
   can_redetect_ = true;
   for (size_t i = 0; i < frames_.size(); ++i) {
     const WindowFrame& f = frames_[i];
-    if (!f.detection) throw std::invalid_argument("tuning window: frame " + std::to_string(f.seq) + " has no detection");
+    if (!f.detection && !f.frame)
+      throw std::invalid_argument("tuning window: frame " + std::to_string(f.seq) + " has no detection and no raw frame");
     if (i > 0 && f.seq <= frames_[i - 1].seq) throw std::invalid_argument("tuning window: frames not in increasing seq");
     floor_tau_ = std::max(floor_tau_, f.floorTau());
     if (!f.frame) can_redetect_ = false;
-    live_.push_back(strongest(f.detection, opt_.max_keypoints));
+    live_.push_back(f.detection ? strongest(f.detection, opt_.max_keypoints) : nullptr);
+  }
+  // Frames the live VO tracked by optical flow were not detected: detect them here, on the job's
+  // thread, with the settings in force for them.
+  for (size_t i = 0; i < frames_.size(); ++i) {
+    if (live_[i]) continue;
+    const WindowFrame& f = frames_[i];
+    VoParams d;
+    d.tau_a = f.detect_tau;
+    d.akaze_octaves = f.akaze_octaves;
+    d.akaze_sublevels = f.akaze_sublevels;
+    d.akaze_diffusivity = f.akaze_diffusivity;
+    const auto t0 = Clock::now();
+    live_[i] = strongest(std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d)), opt_.max_keypoints);
+    ++stats_.detections;
+    stats_.detect_ms += msSince(t0);
   }
 }
 

@@ -150,7 +150,7 @@ class WindowEvaluator {
   int missingDetections(const VoParams& p) const;
 
   struct Stats {
-    int detections = 0;      ///< re-detections made (for another AKAZE setting)
+    int detections = 0;      ///< detections made (for another AKAZE setting, or of frames the live VO tracked by optical flow)
     double detect_ms = 0;    ///< their total time
     int tables = 0;          ///< distance tables built
     double tables_ms = 0;    ///< their total time

@@ -275,6 +275,27 @@ void Runtime::drainEvents() {
   }
 }
 
+void Runtime::startKeyframeDetection() {
+  if (keyframe_detection_.valid()) return;
+  const Frame* pending = odometry_->pendingKeyframe();
+  if (!pending) return;
+  // Copies (the pixels are shared, never written): the odometry may change its parameters meanwhile.
+  keyframe_detection_ = std::async(std::launch::async, [f = *pending, cam = odometry_->camera(), p = odometry_->detectionParams()] {
+    return std::make_shared<const FrameFeatures>(extractFeatures(f, cam, p));
+  });
+}
+
+void Runtime::collectKeyframeDetection(uint64_t next_seq) {
+  if (!keyframe_detection_.valid()) return;
+  const bool due = odometry_->pendingKeyframeDue() <= next_seq;
+  if (!due && keyframe_detection_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  try {
+    odometry_->provideKeyframeDetection(keyframe_detection_.get());
+  } catch (const std::exception&) {
+    // The odometry detects the keyframe itself (and reports what is wrong with it).
+  }
+}
+
 void Runtime::voLoop(RunSummary& s) {
   std::mt19937_64 reservoir_rng(0x5eed);
   uint64_t timed = 0;
@@ -305,7 +326,9 @@ void Runtime::voLoop(RunSummary& s) {
     VoThreadTiming vt;
     FrameResult r;
     try {
+      collectKeyframeDetection(it->frame.seq);
       r = odometry_->process(it->frame);
+      startKeyframeDetection();
     } catch (const std::exception& e) {
       s.failed = true;
       s.failure = "frame " + std::to_string(it->frame.seq) + " (" + it->frame.source_name + "): odometry: " + e.what();

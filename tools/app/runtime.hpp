@@ -33,6 +33,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <future>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -159,6 +160,10 @@ class Runtime {
   void voLoop(RunSummary& s);
   void drainEvents();
   void applyPending();
+  /// Keyframe detection on a second thread: started when the odometry names a pending keyframe,
+  /// handed back before the frame that is due to adopt it.
+  void startKeyframeDetection();
+  void collectKeyframeDetection(uint64_t next_seq);
 
   std::unique_ptr<FrameSource> source_;
   CameraIntrinsics camera_;
@@ -175,6 +180,7 @@ class Runtime {
   std::shared_ptr<const VoParams> pending_;
   std::vector<TuningEvent> events_;
   RunCounters counters_;  // VO thread
+  std::future<std::shared_ptr<const FrameFeatures>> keyframe_detection_;  // VO thread
   bool ran_ = false;
 };
 
