@@ -7,6 +7,7 @@
 #include <opencv2/video/tracking.hpp>
 
 #include <chrono>
+#include <sstream>
 #include <stdexcept>
 
 namespace rgbdvo {
@@ -113,6 +114,7 @@ VoParams Odometry::detectionParams() const {
 }
 
 std::shared_ptr<const FrameFeatures> Odometry::detectFloor(const Frame& f) const {
+  ++detections_;
   return std::make_shared<const FrameFeatures>(extractFeatures(f, cam_, detectionParams()));
 }
 
@@ -137,7 +139,10 @@ const Frame* Odometry::pendingKeyframe() const {
 uint64_t Odometry::pendingKeyframeDue() const { return pending_ ? pending_->due_seq : 0; }
 
 void Odometry::provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all) {
-  if (pending_ && all && all->seq == pending_->f.seq) provided_ = std::move(all);
+  if (pending_ && all && all->seq == pending_->f.seq) {
+    provided_ = std::move(all);
+    ++detections_;
+  }
 }
 
 FrameResult Odometry::processFeatures(FrameFeatures cur) { return processImpl(std::move(cur), 0.0, nullptr); }
@@ -491,6 +496,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     if (!(s > 0)) s = 1.0;  // timestamps not increasing: assume one frame interval
     T_world_pred = T_world_last_ * scaleMotion(velocity_, std::min(s, 4.0));
   }
+  const int64_t last_frame_utime = last_utime_;
   last_utime_ = cur.utime;
 
   auto makeReference = [&](FrameFeatures f, const Eigen::Isometry3d& T_world, std::vector<Eigen::Matrix3d> cov,
@@ -669,13 +675,30 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     refineAgain(*used, est, covariances(est), &e);
   }
 
+  // A step no camera on a robot or in a hand makes: a degenerate fit on a few pairs (seen on a
+  // bare wall: 6 inliers put the camera hundreds of metres away). Treated as a failed frame.
+  if (p.max_speed_m_s > 0 && last_frame_utime > 0) {
+    const double dt_s = std::max(1.0 / 30.0, 1e-6 * static_cast<double>(cur.utime - last_frame_utime));
+    const double step_m = (T_world_last_.inverse() * (used->T_world * e.T_ref_cur)).translation().norm();
+    if (!(step_m <= p.max_speed_m_s * dt_s)) {
+      std::ostringstream why;
+      why << "implausible motion: " << step_m << " m in " << dt_s << " s (max_speed_m_s " << p.max_speed_m_s << ") from "
+          << e.inliers << " inliers";
+      return fail(VoStatus::kRansacFailed, why.str());
+    }
+  }
+
   r.status = VoStatus::kSuccess;
   r.ref_seq = used->f.seq;
   r.T_ref_cur = e.T_ref_cur;
   r.T_world_cur = used->T_world * e.T_ref_cur;
   r.residual_rms_m = e.residual_rms_m;
   r.n_loop2 = e.inliers;
-  bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers;
+  // Optical flow from an old keyframe follows its patches through the perspective change; a
+  // keyframe age bound keeps that change small.
+  const bool aged = from_flow && p.kf_max_age > 0 && !pending_ && r.seq >= kf_->f.seq + static_cast<uint64_t>(p.kf_max_age);
+  bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers || aged;
+  if (new_kf && from_flow && used == &*kf_ && pending_) new_kf = false;  // the keyframe waiting comes first
   if (new_kf && from_flow && p.keyframe_delay > 0 && (cur.has_detection || frame)) {
     // Deferred keyframe: tracking stays on the old keyframe for keyframe_delay more frames, and
     // this frame's detection can run meanwhile, off the tracking path (pendingKeyframe()).

@@ -133,6 +133,9 @@ class Odometry {
   VoParams detectionParams() const;
   /// Ignored unless it is the detection of the pending keyframe's frame.
   void provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all);
+  /// AKAZE detections made by process() or handed in, since construction (precomputed features
+  /// given to processFeatures are not counted).
+  uint64_t detections() const { return detections_; }
 
  private:
   /// `grey_ms`: time already spent on `cur` when it holds only images.
@@ -209,6 +212,7 @@ class Odometry {
   int64_t prev_utime_ = 0;         ///< its capture time
   std::optional<Pending> pending_;
   std::shared_ptr<const FrameFeatures> provided_;  ///< handed-in detection of the pending keyframe
+  mutable uint64_t detections_ = 0;
   int64_t last_utime_ = 0;
 };
 

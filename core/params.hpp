@@ -55,7 +55,7 @@ struct VoParams {
   int max_failed_streak = 3;      ///< after this many failed frames in a row the reference is reset
 
   // --- keyframe method (method: keyframe) ---
-  int kf_min_inliers = 100;       ///< a frame whose refined inliers fall below this becomes the new keyframe
+  int kf_min_inliers = 150;       ///< a frame whose refined inliers fall below this becomes the new keyframe
   int msac_iterations = 300;      ///< at most this many 3-pair hypotheses (fewer when the adaptive bound is met)
   double msac_threshold = 5.0;    ///< MSAC inlier bound on the noise-normalised 3-D error, sigmas
   int refine_iterations = 10;     ///< Gauss-Newton iterations of the noise-weighted refinement (0 = Kabsch only)
@@ -70,6 +70,9 @@ struct VoParams {
   /// An estimate fails when its refined inliers are fewer than this fraction of its pairs
   /// (matches or tracks): few pairs agreeing on a motion is a blank or textureless view, not motion.
   double min_inlier_ratio = 0.1;
+  /// An estimate that moves the camera faster than this since the last frame fails the frame
+  /// (a degenerate fit, not motion); 0 = no bound. A hand-held Kinect moves at most ~2 m/s.
+  double max_speed_m_s = 4.0;
   /// 1: between keyframes, the keyframe's keypoints are tracked into each frame by pyramidal
   /// Lucas-Kanade (seeded by the motion prior) instead of detecting and matching AKAZE; AKAZE runs
   /// only when a frame becomes a keyframe (or tracking fails). 0: detect and match every frame.
@@ -77,10 +80,13 @@ struct VoParams {
   /// With track_flow: a frame chosen as keyframe is adopted this many frames later, so that its
   /// AKAZE detection can run beside tracking (the runtime does it on the other core); 0 = detect
   /// and adopt at once, on the tracking path.
-  int keyframe_delay = 2;
+  int keyframe_delay = 1;
+  /// With track_flow: a keyframe is replaced once it is this many frames old (0 = only when the
+  /// inliers run short): flow follows the keyframe's patches, which warp as the view changes.
+  int kf_max_age = 10;
   int flow_window_px = 21;        ///< Lucas-Kanade window side, pixels
   int flow_levels = 3;            ///< pyramid levels above the full image
-  double flow_check_px = 0.0;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
+  double flow_check_px = 0.5;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

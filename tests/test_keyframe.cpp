@@ -242,10 +242,10 @@ TEST_CASE("optical-flow tracking detects only for keyframes and keeps the accura
   for (const Frame& f : s.frames) {
     run.res.push_back(odo.process(f));
     run.est.push_back({f.utime * 1e-6, run.res.back().T_world_cur});
-    detected += odo.lastDetection() != nullptr;
     keyframes += run.res.back().is_keyframe;
     CHECK(run.res.back().status != VoStatus::kRansacFailed);
   }
+  detected = static_cast<int>(odo.detections());
   const double ate_flow = computeAte(s.gt, run.est).rmse_m;
   const double ate_match = computeAte(s.gt, runVo(s, match).est).rmse_m;
   INFO("ATE flow " << ate_flow << " m, matching every frame " << ate_match << " m; " << detected << " detections, "

@@ -66,7 +66,10 @@ std::string bestLine(const fs::path& out) {
 std::string tuneArgs(const fs::path& out) {
   const std::string d = test::dataRoot();
   return " tune --sequence " + d + "/tum_fr1_xyz --sequence " + d + "/tum_fr1_rpy --sequence synth:textured:16 --frames 16"
-         " --particles 5 --iterations 3 --stall 0 --threads 1 --report-seeds 2 --no-plot --quiet --out " + out.string();
+         " --particles 5 --iterations 3 --stall 0 --threads 1 --report-seeds 2 --no-plot --quiet --out " + out.string() +
+         // The paper's method: its cached candidates are the cheapest, and the journal does not
+         // depend on the method (the keyframe method's optical flow runs per candidate).
+         " --base manual";
 }
 
 bool haveData() { return !test::dataPath("tum_fr1_xyz").empty() && !test::dataPath("tum_fr1_rpy").empty(); }

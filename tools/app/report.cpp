@@ -43,6 +43,11 @@ void printRunSummary(std::ostream& os, const RunSummary& s) {
   for (const auto& t : s.vo_timing) overhead.push_back(t.hooks_ms + t.sinks_ms);
   os << std::setprecision(3) << "vo thread:  hooks+sinks median " << quantile(overhead, 0.5) << " ms, p99 "
      << quantile(overhead, 0.99) << " ms per frame\n";
+  std::vector<double> latency;
+  latency.reserve(s.vo_timing.size());
+  for (const auto& t : s.vo_timing) latency.push_back(t.latency_ms);
+  os << "latency:    capture to published median " << quantile(latency, 0.5) << " ms, p99 " << quantile(latency, 0.99)
+     << " ms\n";
   os << std::setprecision(1) << "throughput: " << (s.wall_s > 0 ? static_cast<double>(c.processed) / s.wall_s : 0.0)
      << " frames/s over " << std::setprecision(2) << s.wall_s << " s\n";
   if (c.params_applied || c.params_rejected)

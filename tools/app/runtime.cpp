@@ -32,6 +32,7 @@ struct Runtime::Queue {
     Kind kind = Kind::kEnd;
     Frame frame;
     std::string error;
+    std::chrono::steady_clock::time_point captured{};  ///< when the source delivered it (paced: its due time)
   };
 
   explicit Queue(size_t cap) : capacity(cap) {}
@@ -237,6 +238,7 @@ void Runtime::captureLoop() {
         }
       }
       it.frame = std::move(si.frame);
+      it.captured = Clock::now();
     }
     queue_->push(std::move(it), drop);
   }
@@ -344,6 +346,7 @@ void Runtime::voLoop(RunSummary& s) {
     for (auto& sink : sinks_) sink->onFrame(r, counters_);
     vt.sinks_ms = msSince(t2);
     vt.total_ms = msSince(t0);
+    vt.latency_ms = msSince(it->captured);
     ++timed;
     if (s.stage_times.size() < kMaxTimingSamples) {
       s.stage_times.push_back(r.times);

@@ -96,6 +96,7 @@ struct VoThreadTiming {
   double hooks_ms = 0;    ///< frame hooks
   double sinks_ms = 0;    ///< all sinks' onFrame
   double total_ms = 0;    ///< pop-to-done for the frame (excludes waiting for it)
+  double latency_ms = 0;  ///< from the source's delivery (paced replay: the frame's due time) to the sinks done: pose published
 };
 
 /// What a run did.
