@@ -1,4 +1,5 @@
 #include "lcm/bus.hpp"
+#include "lcm/wire_check.hpp"
 
 #include "rgbdvo/version.hpp"
 
@@ -496,17 +497,14 @@ struct LcmListener::Impl {
 
   template <class Msg>
   bool decode(const lcm::ReceiveBuffer* rbuf, Msg& msg) {
-    // lcm-gen's decode throws (std::length_error, std::bad_alloc) for a negative or huge array
-    // count; an exception must not leave this LCM callback (it would terminate the process).
-    int n = -1;
-    try {
-      n = msg.decode(rbuf->data, 0, static_cast<int>(rbuf->data_size));
-    } catch (const std::exception&) {
-      n = -1;
-    }
-    if (n < 0) {
+    // The bytes are walked before lcm-gen's decode sees them (lcm/wire_check.hpp): its string
+    // and array lengths are trusted as read, and a negative one is undefined behaviour or an
+    // exception inside this LCM callback. A message that fails the walk is counted, never decoded.
+    const lcmwire::WireCheck c = lcmwire::decodeChecked(rbuf->data, rbuf->data_size, msg);
+    if (!c.ok) {
       std::lock_guard<std::mutex> lk(mu);
       ++st.decode_errors;
+      st.last_decode_error = c.why;
       return false;
     }
     return true;

@@ -156,7 +156,8 @@ class LcmPublisher {
 /// What a listener has seen so far.
 struct ListenerStats {
   uint64_t n_pose = 0, n_odometry = 0, n_tuning = 0;
-  uint64_t decode_errors = 0;      ///< messages on our channels that did not decode
+  uint64_t decode_errors = 0;      ///< messages on our channels refused as malformed (lcm/wire_check.hpp), never decoded
+  std::string last_decode_error;   ///< why the latest one was refused: type, field, byte offset
   // odometry sequence numbers
   bool have_seq = false;
   int64_t first_seq = 0, last_seq = 0;

@@ -10,6 +10,7 @@
 #include "tools/app/sinks.hpp"
 #ifdef RGBDVO_HAVE_LCM
 #include "lcm/bus.hpp"
+#include "lcm/wire_check.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
 #include <lcm/lcm-cpp.hpp>
@@ -222,6 +223,136 @@ TEST_CASE("A malformed tuning_event_t (negative array count) is a counted decode
   const ListenerStats st = listener.stats();
   CHECK(st.decode_errors == 2);
   CHECK(st.n_tuning == 0);
+}
+#endif
+
+#ifdef RGBDVO_HAVE_LCM
+namespace {
+
+template <class Msg>
+std::string encodeMsg(const Msg& m) {
+  std::string bytes(static_cast<size_t>(m.getEncodedSize()), '\0');
+  REQUIRE(m.encode(&bytes[0], 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
+  return bytes;
+}
+
+void putInt32BigEndian(std::string& bytes, size_t at, int32_t v) {
+  const uint32_t u = static_cast<uint32_t>(v);
+  for (int i = 0; i < 4; ++i) bytes[at + static_cast<size_t>(i)] = static_cast<char>((u >> (24 - 8 * i)) & 0xff);
+}
+
+// Every byte count of a good encoding: the whole is accepted with its exact size (trailing bytes
+// ignored, as LCM decoders do), every truncation and a foreign fingerprint are refused.
+template <class Msg>
+void checkWalkMatchesEncoder(const Msg& m) {
+  const std::string bytes = encodeMsg(m);
+  INFO(Msg::getTypeName() << ", " << bytes.size() << " bytes");
+  lcmwire::WireCheck c = lcmwire::checkWire<Msg>(bytes.data(), bytes.size());
+  CHECK(c.ok);
+  CHECK(c.why.empty());
+  CHECK(c.size == bytes.size());
+  const std::string longer = bytes + "trailing";
+  c = lcmwire::checkWire<Msg>(longer.data(), longer.size());
+  CHECK(c.ok);
+  CHECK(c.size == bytes.size());
+  size_t refused = 0;
+  for (size_t n = 0; n < bytes.size(); ++n) refused += lcmwire::checkWire<Msg>(bytes.data(), n).ok ? 0 : 1;
+  CHECK(refused == bytes.size());
+  std::string foreign = bytes;
+  foreign[3] = static_cast<char>(foreign[3] ^ 0x10);
+  c = lcmwire::checkWire<Msg>(foreign.data(), foreign.size());
+  CHECK_FALSE(c.ok);
+  CHECK(c.why == std::string(Msg::getTypeName()) + ": fingerprint at byte 0 is not " + Msg::getTypeName() + "'s");
+  Msg back;
+  c = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
+  CHECK(c.ok);
+  CHECK(encodeMsg(back) == bytes);
+}
+
+}  // namespace
+
+TEST_CASE("The LCM wire check walks every rgbdvo type as the generated encoder lays it out", "[reliability][lcm]") {
+  rgbdvo::pose_t p{};
+  p.utime = 42;
+  p.orientation[0] = 1;
+  checkWalkMatchesEncoder(p);
+  rgbdvo::odometry_t o{};
+  o.seq = 7;
+  o.t_total_ms = 3.5f;
+  checkWalkMatchesEncoder(o);
+  rgbdvo::tuning_event_t t{};
+  checkWalkMatchesEncoder(t);  // n_extra 0, empty message
+  t.n_extra = 2;
+  t.extra_names = {"akaze_octaves", ""};
+  t.extra_old = {4, 120};
+  t.extra_new = {3, 90};
+  t.message = "applied";
+  checkWalkMatchesEncoder(t);
+  rgbdvo::info_t info{};
+  checkWalkMatchesEncoder(info);
+  info.version = "0.1.0";
+  info.source = "synth:textured";
+  info.params = "d_e1_m=0.05 gamma_o1=0.5";
+  info.frames = "body";
+  checkWalkMatchesEncoder(info);
+}
+
+TEST_CASE("A tuning_event_t whose string length is negative, 0 or past the end is refused before lcm-gen's decode", "[reliability][lcm]") {
+  // Found by fuzz_lcm_decode: lcm-gen's decode checks a string length only against what is left
+  // and then assigns length - 1 bytes, so INT_MIN overflows (undefined behaviour; in a Release
+  // build a 2 GiB read past the buffer) and 0 or -1 ask for ~SIZE_MAX bytes.
+  rgbdvo::tuning_event_t t{};
+  t.kind = rgbdvo::tuning_event_t::KIND_FINISHED;
+  t.n_extra = 1;
+  t.extra_names = {"max_hamming"};
+  t.extra_old = {120};
+  t.extra_new = {90};
+  t.message = "applied";
+  const std::string good = encodeMsg(t);
+  // The first extra name's length follows the hash and utime, kind, job_id, trigger_seq,
+  // window_first/last_seq, evaluations, duration_ms, theta_old[5], theta_new[5], n_extra; the
+  // message's length is the last field but its bytes.
+  const size_t name_at = 8 + 8 + 1 + 8 + 8 + 8 + 8 + 4 + 8 + 40 + 40 + 2;
+  const size_t message_at = good.size() - t.message.size() - 1 - 4;
+  const int32_t left_after_message_len = static_cast<int32_t>(good.size() - message_at - 4);
+  struct Case {
+    size_t at;
+    int32_t len;
+    const char* field;
+  };
+  const Case cases[] = {
+      {message_at, INT32_MIN, "message"}, {message_at, -1, "message"},
+      {message_at, 0, "message"},         {message_at, left_after_message_len + 1, "message"},
+      {message_at, INT32_MAX, "message"}, {name_at, INT32_MIN, "extra_names[]"},
+      {name_at, -7, "extra_names[]"},
+  };
+  auto bus = LcmBus::open("memq://");
+  LcmListener listener(bus, LcmChannels{});
+  uint64_t sent = 0;
+  for (const Case& k : cases) {
+    std::string bad = good;
+    putInt32BigEndian(bad, k.at, k.len);
+    INFO(k.field << " length " << k.len);
+    const lcmwire::WireCheck c = lcmwire::checkWire<rgbdvo::tuning_event_t>(bad.data(), bad.size());
+    CHECK_FALSE(c.ok);
+    CHECK(c.why.rfind(std::string("tuning_event_t: ") + k.field + " at byte " + std::to_string(k.at) +
+                          " has string length " + std::to_string(k.len) + ", must be 1..",
+                      0) == 0);
+    bus->lcm().publish("RGBDVO_TUNING", bad.data(), static_cast<unsigned>(bad.size()));
+    CHECK(listener.handle(1000) > 0);
+    ++sent;
+    const ListenerStats st = listener.stats();
+    CHECK(st.decode_errors == sent);
+    CHECK(st.n_tuning == 0);
+    CHECK(st.last_decode_error == c.why);
+  }
+  // The same message with its lengths intact is decoded.
+  bus->lcm().publish("RGBDVO_TUNING", good.data(), static_cast<unsigned>(good.size()));
+  CHECK(listener.handle(1000) > 0);
+  const ListenerStats st = listener.stats();
+  CHECK(st.decode_errors == sent);
+  CHECK(st.n_tuning == 1);
+  CHECK(st.tuning_message == "applied");
 }
 #endif
 

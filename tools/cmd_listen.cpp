@@ -146,6 +146,9 @@ static int listenCommand(const std::vector<std::string>& argv) {
             << " decode_errors=" << st.decode_errors << " dropped=" << st.dropped_frames
             << " skipped=" << st.skipped_frames << (log_ended ? " end=log" : stop.load() ? " end=signal" : " end=limit")
             << "\n";
+  if (st.decode_errors > 0)
+    std::cerr << "rgbdvo listen: warning: " << st.decode_errors << " malformed message(s) refused; the last: "
+              << st.last_decode_error << "\n";
   return 0;
 }
 
