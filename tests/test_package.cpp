@@ -254,9 +254,11 @@ TEST_CASE("rgbdvo run's summary and rgbdvo eval report the same ATE and RPE (ove
   REQUIRE(std::regex_search(out, m, std::regex("ATE rmse ([0-9.]+) m .*; RPE over 1 frame: ([0-9.]+) m, ([0-9.]+) deg over ([0-9]+) pairs")));
   const auto [rc2, js] = run(q(bin()) + " eval --json --gt " + q((d / "seq" / "groundtruth.txt").string()) + " --est " + q((d / "t.txt").string()), false);
   REQUIRE(rc2 == 0);
+  // A named copy: C++17 lambdas cannot capture a structured binding (gcc accepts it, clang 14 refuses).
+  const std::string json = js;
   auto field = [&](const std::string& k) {
     std::smatch f;
-    REQUIRE(std::regex_search(js, f, std::regex("\"" + k + "\": ([0-9.e+-]+)")));
+    REQUIRE(std::regex_search(json, f, std::regex("\"" + k + "\": ([0-9.e+-]+)")));
     return std::stod(f[1].str());
   };
   CHECK(std::stod(m[1].str()) == Approx(field("ate_rmse_m")).margin(5e-5));
