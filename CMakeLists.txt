@@ -44,6 +44,16 @@ if(RGBDVO_NATIVE)
   add_compile_options(-march=native)
 endif()
 add_compile_options(-Wall -Wextra)
+# GCC's -fsanitize=vptr (part of -fsanitize=undefined) miscompiles a call through a pointer to
+# member function made on a member of a polymorphic object, which is how every lcm-cpp
+# subscription callback reaches its handler (lcm-cpp-impl.hpp, cb_func): the check reads a wrong
+# address and crashes or hands the handler a wrong `this`. Clang's is fine. A GCC sanitizer
+# build keeps every other UBSan check (tests/fuzz/README.md, "LCM dispatch under sanitizers").
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND "${CMAKE_CXX_FLAGS}" MATCHES "-fsanitize=[^ ]*(undefined|vptr)"
+   AND NOT "${CMAKE_CXX_FLAGS}" MATCHES "-fno-sanitize=[^ ]*vptr")
+  message(STATUS "rgbdvo: GCC UBSan build: adding -fno-sanitize=vptr (its vptr check breaks lcm-cpp's callbacks)")
+  add_compile_options(-fno-sanitize=vptr)
+endif()
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
 set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)

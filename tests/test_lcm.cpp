@@ -262,6 +262,47 @@ TEST_CASE("A full publisher queue drops and counts instead of blocking the calle
   CHECK(ps.published == ps.queued);  // what was accepted was sent
 }
 
+TEST_CASE("Listeners come and go while another thread dispatches on the same bus") {
+  // lcm-cpp's unsubscribe deletes the subscription (and so the listener's handler object) at
+  // once, even while another thread is inside that handler; liblcm 1.3.1 also shortens the
+  // handler list that a dispatch is walking. LcmBus::handle and the listener's constructor and
+  // destructor share one lock, so a listener never dies under a dispatch in flight: under ASan,
+  // a use-after-free here is a report, not luck.
+  auto bus = LcmBus::open("memq://");
+  LcmListener keeper(bus, LcmChannels{});
+  LcmPublisher pub(bus, LcmChannels{}, /*capacity=*/4096, /*poll_ms=*/0.5);
+  std::atomic<bool> run{true};
+  std::thread dispatcher([&] {
+    while (run.load()) {
+      bus->handle(2);
+      std::this_thread::yield();
+    }
+  });
+  std::thread producer([&] {
+    FrameResult r;
+    for (int64_t i = 0; run.load(); ++i) {
+      r.seq = i;
+      pub.publishFrame(r, 0, 0);
+      std::this_thread::sleep_for(std::chrono::microseconds(200));
+    }
+  });
+  int made = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  while (made < 100 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+    LcmListener l(bus, LcmChannels{});
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    ++made;
+  }
+  run.store(false);
+  producer.join();
+  dispatcher.join();
+  INFO(made << " listeners made and destroyed");
+  CHECK(made >= 20);
+  const ListenerStats st = keeper.stats();
+  CHECK(st.n_odometry > 0);
+  CHECK(st.decode_errors == 0);
+}
+
 TEST_CASE("A file:// log written by the publisher decodes frame by frame") {
   const auto dir = tempDir("lcm_file");
   const std::string log = (dir / "run.lcmlog").string();
