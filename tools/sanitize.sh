@@ -16,7 +16,10 @@ jobs=${RGBDVO_JOBS:-2}
 supp=$here/tools/sanitize
 export RGBDVO_DATA=${RGBDVO_DATA:-$here/../shared/data}
 
-common=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=None -DRGBDVO_BUILD_BENCH=OFF)
+# No install rules: the downstream and package tests link the installed static libraries into a
+# project built without sanitizers (their ASan symbols cannot resolve there); the Release run
+# covers packaging.
+common=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=None -DRGBDVO_BUILD_BENCH=OFF -DRGBDVO_INSTALL=OFF)
 configure_asan() {
   cmake -S . -B build-asan "${common[@]}" -DRGBDVO_BUILD_FUZZERS=ON \
     -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=undefined,float-cast-overflow" \
@@ -45,14 +48,26 @@ asan() {
   # The OpenNI2 tests leak only from libOpenNI2's drivers (static initialisers of a dlopen'ed,
   # later unloaded driver): their stacks reach libOpenNI2.so only with the slow unwinder, which
   # the suppression by name needs. Every other test keeps the fast one.
-  # Left out here (run by the Release suite): three tests of figures, not of memory safety. The
-  # two 300-frame VO accuracy runs take > 10 min each under ASan on 2 busy cores, and the
-  # keypoint count of one rendered frame differs under clang -O1 (188 vs >= 200 with gcc -O3).
+  # Left out here (run by the Release suite): tests of figures or of timing, not of memory
+  # safety, and the two longest end-to-end runs. The two 300-frame VO accuracy runs take > 10 min
+  # each under ASan on 2 busy cores; the keypoint count of one rendered frame (188 vs >= 200) and
+  # the paper method's recorded synthetic trajectory differ under clang -O1 from gcc -O3; the
+  # .oni-vs-TUM comparison records a real-time fake device that ASan slows below its 2 s frame
+  # timeout; test_tuner_mpi's two `rgbdvo tune` resume/MPI runs take 250 s and 100 s in Release
+  # and hit the 600 s test timeout under ASan (test_tuner_cli runs `rgbdvo tune` under ASan).
   local skip='openni2|VO on textured, 300 frames|VO on low-texture: the segment drops|low-texture: the designated segment'
-  local rc=0
-  ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -E "$skip" | tail -n 4 || rc=1
+  skip+='|paper method: synthetic frames give the recorded trajectory|^test_tuner_mpi:'
+  local oni_skip='openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay'
+  local rc=0 log=build-asan/ctest-asan.log
+  # The whole output goes to the log; its tail (the summary and any failed test) to stdout.
+  ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -E "$skip" > "$log" 2>&1 || rc=1
   ASAN_OPTIONS="$ASAN_OPTIONS:fast_unwind_on_malloc=0" \
-    ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -R 'openni2' | tail -n 4 || rc=1
+    ctest --test-dir build-asan --output-on-failure --no-tests=error -j "$jobs" -R 'openni2' -E "$oni_skip" >> "$log" 2>&1 || rc=1
+  grep -E '^[0-9]+% tests passed|^Total Test time' "$log" || true
+  if [ "$rc" -ne 0 ]; then
+    grep -E 'ERROR: (Address|Leak)Sanitizer|runtime error|FAILED|\(Failed\)|\(Timeout\)|Subprocess aborted' "$log" | head -40
+    echo "sanitize asan: full ctest output in $log"
+  fi
   t2=$(stamp)
   echo "sanitize asan: ctest $((t2 - t1)) s"
   [ "$rc" -eq 0 ] || status=1

@@ -15,6 +15,7 @@
 #include "config/config.hpp"
 
 #include <OpenNI.h>
+#include <dlfcn.h>
 #include <link.h>
 #include <opencv2/imgproc.hpp>
 
@@ -128,10 +129,35 @@ std::string modeName(const openni::VideoMode& m) {
 std::mutex g_runtime_mu;
 int g_runtime_refs = 0;
 
+#if defined(__SANITIZE_ADDRESS__)
+#define RGBDVO_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define RGBDVO_ASAN 1
+#endif
+#endif
+
+std::vector<std::string> driverFiles();
+
+// ASan builds only: the OpenNI2 drivers (libOniFile's player thread among them) leak at exit,
+// and libOpenNI2 unloads them before LeakSanitizer runs, so their frames show as <unknown
+// module> and a suppression by library name (tools/sanitize/lsan.supp) cannot match. Loading
+// each driver once more with RTLD_NODELETE keeps it mapped after OpenNI's dlclose, so the
+// reports name it. Release builds never do this.
+void keepDriversMappedForLeakReports() {
+#ifdef RGBDVO_ASAN
+  static bool done = false;
+  if (done) return;
+  done = true;
+  for (const std::string& f : driverFiles()) ::dlopen(f.c_str(), RTLD_LAZY | RTLD_NODELETE);
+#endif
+}
+
 class OpenniRuntime {
  public:
   OpenniRuntime() {
     std::lock_guard<std::mutex> lock(g_runtime_mu);
+    if (g_runtime_refs == 0) keepDriversMappedForLeakReports();
     if (g_runtime_refs == 0 && openni::OpenNI::initialize() != openni::STATUS_OK) {
       const std::string lib = openni2LibraryPath();
       throw SourceError("openni2: OpenNI::initialize failed (" + oniReason() + "); libOpenNI2 is " +
@@ -727,6 +753,27 @@ std::vector<std::string> openni2DriverFolders() {
   fs::path dir = repo.empty() ? base / "OpenNI2" / "Drivers" : (fs::path(repo).is_absolute() ? fs::path(repo) : base / repo);
   return {dir.lexically_normal().string()};
 }
+
+namespace {
+// Full paths of the driver files libOpenNI2 will load.
+std::vector<std::string> driverFilesIn(const std::string& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    const std::string n = e.path().filename().string();
+    if (n.size() > 8 && n.rfind("lib", 0) == 0 && endsWithNoCase(n, ".so.0")) out.push_back(e.path().string());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<std::string> driverFiles() {
+  std::vector<std::string> out;
+  for (const auto& dir : openni2DriverFolders())
+    for (auto& f : driverFilesIn(dir)) out.push_back(std::move(f));
+  return out;
+}
+}  // namespace
 
 std::vector<std::string> openni2DriversFound() {
   std::vector<std::string> out;
