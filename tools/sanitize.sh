@@ -45,9 +45,10 @@ asan() {
   cmake --build build-asan -j "$jobs" >/dev/null
   t1=$(stamp)
   echo "sanitize asan: build $((t1 - t0)) s"
-  # The OpenNI2 tests leak only from libOpenNI2's drivers (static initialisers of a dlopen'ed,
-  # later unloaded driver): their stacks reach libOpenNI2.so only with the slow unwinder, which
-  # the suppression by name needs. Every other test keeps the fast one.
+  # The OpenNI2 tests leak only from libOpenNI2 and its drivers (never freed; the ASan build
+  # keeps the drivers mapped to the end, drivers/openni2/openni2_source.cpp): their stacks reach
+  # those libraries only with the slow unwinder, which the suppression by name needs. Every
+  # other test keeps the fast one.
   # Left out here (run by the Release suite): tests of figures or of timing, not of memory
   # safety, and the two longest end-to-end runs. The two 300-frame VO accuracy runs take > 10 min
   # each under ASan on 2 busy cores; the keypoint count of one rendered frame (188 vs >= 200) and
