@@ -3,7 +3,7 @@
 #   demo  runs the main job on the embedded default (no camera, no download)
 #   test      runs the whole test suite
 #   sanitize  ASan+UBSan build + every test + short fuzz runs, TSan build + the threaded tests
-#             (tools/sanitize.sh; CI runs it after `test`)
+#             (tools/sanitize.sh; run by hand, not yet a CI gate)
 #   fuzz      long fuzz runs: bash tools/dev.sh fuzz [SECONDS] [NAME...] (tools/fuzz.sh)
 #   build     only builds
 # Usage: bash tools/dev.sh demo|test|sanitize|fuzz|build
