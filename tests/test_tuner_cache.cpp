@@ -274,7 +274,10 @@ TEST_CASE("The keyframe method is served by the cache: non-consecutive (keyframe
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
   cv::setNumThreads(1);
   auto seq = loadPrefix(dir, 30);
-  const VoParams kf = namedParams("keyframe");
+  // Descriptor matching on every frame: the tables are what this test is about (with optical-flow
+  // tracking, the default, only frames that are detected are matched).
+  VoParams kf = namedParams("keyframe");
+  kf.track_flow = 0;
   REQUIRE(kf.vo_method() == VoMethod::kKeyframe);
   SequenceCache cache(seq, kf, kTauLo);
   const int upfront = cache.stats().tables;
