@@ -31,6 +31,13 @@ const char* toString(VoStatus s) {
   return "UNKNOWN";
 }
 
+Eigen::Isometry3d orthonormalised(const Eigen::Isometry3d& T) {
+  Eigen::Isometry3d out = Eigen::Isometry3d::Identity();
+  out.linear() = Eigen::Quaterniond(T.linear()).normalized().toRotationMatrix();
+  out.translation() = T.translation();
+  return out;
+}
+
 uint64_t frameSeed(uint64_t seed, uint64_t seq) {
   uint64_t z = seed * 0x9E3779B97F4A7C15ull + seq + 0x632BE59BD9B4E019ull;
   z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
@@ -68,6 +75,7 @@ void Odometry::reset() {
   pending_.reset();
   provided_.reset();
   last_utime_ = 0;
+  map_.clear();
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -476,6 +484,92 @@ FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const
   return out;
 }
 
+Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, int* anchors, FrameResult* r) const {
+  const VoParams& p = params_;
+  *anchors = 0;
+  if (p.map_keyframes <= 0 || map_.empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
+    return Eigen::Isometry3d::Identity();
+  // Draws of their own, so that the frame's own stream does not depend on the map.
+  std::mt19937_64 rng(frameSeed(p.seed ^ 0x6c6f63616c6d6170ULL, k.f.seq));
+  std::vector<Eigen::Vector3d> src, dst;  // k's points, earlier keyframes' points in k's tracked frame
+  std::vector<Eigen::Matrix3d> cs, cd;
+  // The joint refinement starts from the anchor with the most inliers: the noise-weighted cost
+  // is sharp (millimetre covariances), and the tracked pose can lie outside its basin.
+  Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
+  int best_inliers = 0;
+  for (const Reference& j : map_) {
+    const Eigen::Isometry3d prior = j.T_world.inverse() * k.T_world;
+    auto t = Clock::now();
+    const std::vector<Match> matches = matcher_ ? matcher_(j.f, k.f, p.max_hamming) : crossCheckMatch(j.f, k.f, p.max_hamming);
+    r->times.match += msSince(t);
+    const Estimate e = estimatePairs(j, k.f, matches, k.cov, &prior, rng);
+    r->times.ransac1 += e.msac_ms;
+    r->times.refine += e.refine_ms;
+    if (!e.ok || e.inliers < p.map_min_inliers) continue;
+    // How far this keyframe would move k's camera centre from its tracked pose.
+    const Eigen::Isometry3d moved = prior.inverse() * e.T_ref_cur;
+    if (!(moved.translation().norm() <= p.map_max_correction_m)) continue;
+    // dst in k's tracked camera frame: the refinement then solves a small motion near the
+    // camera (a left perturbation about a far world origin would couple rotation and translation).
+    const Eigen::Isometry3d T_k_j = prior.inverse();
+    const Eigen::Matrix3d R = T_k_j.linear();
+    for (const auto& [pj, pk] : e.pairs) {
+      src.push_back(k.f.points[pk]);
+      dst.push_back(T_k_j * j.f.points[pj]);
+      cs.push_back(k.cov[pk]);
+      cd.push_back(R * j.cov[pj] * R.transpose());
+    }
+    ++*anchors;
+    if (e.inliers > best_inliers) {
+      best_inliers = e.inliers;
+      T_start = moved;
+    }
+  }
+  if (*anchors == 0) return Eigen::Isometry3d::Identity();
+  std::vector<int> idx(src.size());
+  for (size_t i = 0; i < idx.size(); ++i) idx[i] = static_cast<int>(i);
+  RefineOptions ro;
+  ro.iterations = std::max(2, p.refine_iterations);
+  ro.gate_sigma = p.refine_gate;
+  ro.min_pairs = p.map_min_inliers;
+  auto t = Clock::now();
+  const RefineResult rr = refineMahalanobis(src, dst, cs, cd, idx, T_start, ro);
+  r->times.refine += msSince(t);
+  if (static_cast<int>(rr.inliers.size()) < p.map_min_inliers || !(rr.T.translation().norm() <= p.map_max_correction_m)) {
+    *anchors = 0;
+    return Eigen::Isometry3d::Identity();
+  }
+  return rr.T;
+}
+
+void Odometry::adoptKeyframe(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred) {
+  const size_t cap = static_cast<size_t>(std::max(0, params_.map_keyframes));
+  if (kf_ && cap > 0 && kf_->f.has_detection && (map_.empty() || map_.back().f.seq != kf_->f.seq)) {
+    Reference old = std::move(*kf_);
+    // Matching needs descriptors, points and covariances only.
+    old.pyramid.clear();
+    old.f.grey.release();
+    old.f.depth.release();
+    map_.push_back(std::move(old));
+  }
+  while (map_.size() > cap) map_.pop_front();
+  int anchors = 0;
+  const Eigen::Isometry3d T_tracked_anchored = anchorToMap(k, &anchors, r);
+  r->map_anchors = anchors;
+  if (anchors > 0) {
+    // The recent state was estimated from the same tracked chain as k: it moves with k, by the
+    // world-frame correction D. Each pose is re-orthonormalised: Isometry3d::inverse() assumes an
+    // exact rotation, and products of corrections would otherwise let rounding grow.
+    const Eigen::Isometry3d anchored = orthonormalised(k.T_world * T_tracked_anchored);
+    const Eigen::Isometry3d D = orthonormalised(anchored * k.T_world.inverse());
+    k.T_world = anchored;
+    T_world_last_ = orthonormalised(D * T_world_last_);
+    T_world_prev_ = orthonormalised(D * T_world_prev_);
+    if (T_world_pred) *T_world_pred = orthonormalised(D * *T_world_pred);
+  }
+  kf_ = std::move(k);
+}
+
 FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame) {
   const VoParams& p = params_;
   // `cur` may hold only the frame's images (optical-flow frames from process()); detection then
@@ -532,7 +626,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
         velocity_ = v_saved;
         velocity_dt_us_ = dt_saved;
       }
-      kf_ = makeReference(std::move(f), pk.T_world, {}, std::move(pk.pyramid));
+      adoptKeyframe(makeReference(std::move(f), pk.T_world, {}, std::move(pk.pyramid)), &r, &T_world_pred);
       prev_ = kf_;
     }
   }
@@ -551,6 +645,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.ref_seq = cur.seq;
     r.is_keyframe = true;
     kf_ = makeReference(std::move(cur), T_world_ref_, {}, {});
+    kf_->synced = false;
     prev_ = kf_;
     T_world_prev_ = T_world_ref_;
     prev_utime_ = kf_->f.utime;
@@ -635,10 +730,13 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.T_world_cur = T_world_pred;
     r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
     if (++failed_streak_ > p.max_failed_streak && cur.has_detection && cur.size() >= p.min_inliers) {
-      kf_ = makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid));
+      const bool synced = cur_synced;
+      adoptKeyframe(makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid)), &r, nullptr);
+      kf_->synced = synced;
+      r.T_world_cur = kf_->T_world;
       pending_.reset();
       prev_ = kf_;
-      T_world_prev_ = T_world_pred;
+      T_world_prev_ = kf_->T_world;
       prev_utime_ = r.utime;
       failed_streak_ = 0;
       velocity_dt_us_ = 0;
@@ -667,6 +765,23 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     velocity_ = v_saved;
     velocity_dt_us_ = dt_saved;
   };
+  if (forward && resync && !used->synced && used == &*kf_) {
+    // A keyframe made before any motion was known: its points move to its colour time with the
+    // first estimated motion (constant velocity over the step to this frame).
+    Reference& k = *kf_;
+    const Eigen::Isometry3d v_saved = velocity_;
+    const int64_t dt_saved = velocity_dt_us_;
+    velocity_ = e.T_ref_cur;
+    velocity_dt_us_ = r.utime - k.f.utime;
+    if (velocity_dt_us_ > 0) {
+      syncDepth(k.f);
+      k.cov = covariances(k.f);
+      k.synced = true;
+      if (prev_ && prev_->f.seq == k.f.seq) prev_ = k;
+    }
+    velocity_ = v_saved;
+    velocity_dt_us_ = dt_saved;
+  }
   if (forward && resync) {
     FrameFeatures& est = from_flow ? tracked : cur;
     if (from_flow) est.points = tracked_raw;
@@ -737,7 +852,9 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     }
     Reference c = makeReference(std::move(cur), r.T_world_cur, cov_cur, std::move(cur_pyramid));
     if (new_kf) {
-      kf_ = c;
+      adoptKeyframe(c, &r, nullptr);
+      c.T_world = kf_->T_world;
+      r.T_world_cur = kf_->T_world;
       pending_.reset();  // a newer keyframe replaces the one waiting
       r.is_keyframe = true;
     }

@@ -34,6 +34,7 @@
 #include "core/params.hpp"
 
 #include <Eigen/Geometry>
+#include <deque>
 #include <functional>
 #include <random>
 #include <memory>
@@ -81,6 +82,7 @@ struct FrameResult {
   bool reference_reset = false;
   uint64_t ref_seq = 0;     ///< seq of the reference (keyframe) this frame was matched against
   bool is_keyframe = false; ///< this frame became the reference that later frames are matched against
+  int map_anchors = 0;      ///< earlier keyframes the keyframe adopted at this frame was refined against (local map)
   int params_version = 0;   ///< which parameter set was in force (incremented by setParams)
   Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
   Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose
@@ -167,6 +169,9 @@ class Odometry {
     Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
     std::vector<Eigen::Matrix3d> cov;
     std::vector<cv::Mat> pyramid;  ///< optical-flow pyramid of f.grey (built on first use)
+    /// Its points were moved to the colour image's time (depth sync, rolling shutter); false for
+    /// a keyframe made before any motion was known (the first frame, a reset).
+    bool synced = true;
   };
   struct Estimate {
     bool ok = false;
@@ -192,6 +197,14 @@ class Odometry {
   void syncDepth(FrameFeatures& f) const;
   /// Refines `e` again on its inlier pairs with the current frame's points re-synchronised.
   void refineAgain(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur, Estimate* e) const;
+  /// Local map: the pose of the new keyframe `k` in its tracked frame (T_tracked_anchored) that
+  /// fits it to the points of the earlier keyframes in map_ it matches (each verified by MSAC
+  /// against k's tracked pose), refined jointly; identity when none anchors it. `anchors` gets
+  /// how many did.
+  Eigen::Isometry3d anchorToMap(const Reference& k, int* anchors, FrameResult* r) const;
+  /// Replaces the keyframe by `k`: the old one joins the local map, `k` is anchored to the map and
+  /// the state downstream of it (last pose, previous pose, prediction) moves with the correction.
+  void adoptKeyframe(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred);
 
   CameraIntrinsics cam_;
   VoParams params_;
@@ -205,6 +218,7 @@ class Odometry {
 
   // Keyframe method state.
   std::optional<Reference> kf_;    ///< the keyframe
+  std::deque<Reference> map_;      ///< earlier keyframes (newest last), at most map_keyframes, without images
   std::optional<Reference> prev_;  ///< the last frame with a motion estimate (fallback reference)
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev_cur of the last tracked step
   int64_t velocity_dt_us_ = 0;     ///< its time span (0: no velocity yet)
@@ -218,5 +232,7 @@ class Odometry {
 
 /// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).
 uint64_t frameSeed(uint64_t seed, uint64_t seq);
+/// T with its rotation projected back onto SO(3) (through a normalised quaternion).
+Eigen::Isometry3d orthonormalised(const Eigen::Isometry3d& T);
 
 }  // namespace rgbdvo

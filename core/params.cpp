@@ -46,6 +46,9 @@ const std::vector<ParamSpec>& paramTable() {
       {"flow_window_px", "px", 5, 61, &VoParams::flow_window_px, "keyframe method: optical-flow window side", false},
       {"flow_levels", "", 0, 6, &VoParams::flow_levels, "keyframe method: optical-flow pyramid levels above the image", false},
       {"flow_check_px", "px", 0.0, 10.0, &VoParams::flow_check_px, "keyframe method: forward-backward flow check bound (0 = off)", false},
+      {"map_keyframes", "", 0, 50, &VoParams::map_keyframes, "keyframe method: earlier keyframes a new keyframe is matched and refined against (0 = off)", false},
+      {"map_min_inliers", "", 6, 5000, &VoParams::map_min_inliers, "keyframe method: refined inliers an earlier keyframe needs to anchor a new one", false},
+      {"map_max_correction_m", "m", 0.0, 1.0, &VoParams::map_max_correction_m, "keyframe method: largest move of a new keyframe by its anchors", false},
   };
   return k;
 }

@@ -87,6 +87,14 @@ struct VoParams {
   int flow_window_px = 21;        ///< Lucas-Kanade window side, pixels
   int flow_levels = 3;            ///< pyramid levels above the full image
   double flow_check_px = 0.5;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
+  /// Local map: a new keyframe is matched against up to this many earlier keyframes and its pose
+  /// refined against all their points at once (0 = its predecessor's estimate only). Drift then
+  /// grows per view left behind, not per keyframe.
+  int map_keyframes = 0;
+  int map_min_inliers = 30;       ///< an earlier keyframe anchors the new one with at least this many refined inliers
+  /// An anchor (or the joint refinement) that moves the new keyframe further from its tracked
+  /// pose than this is refused (a false match on repeated texture, not drift), metres.
+  double map_max_correction_m = 0.05;
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

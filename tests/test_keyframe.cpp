@@ -269,3 +269,42 @@ TEST_CASE("optical-flow tracking from precomputed features gives process()'s tra
     CHECK(a.T_world_cur.matrix() == b.T_world_cur.matrix());
   }
 }
+
+TEST_CASE("the local map anchors new keyframes to earlier ones: a return to the start drifts less") {
+  const Rendered& s = textured90();
+  // There and back: frames 0..89, then 88..0 again, time running on.
+  Rendered tb;
+  tb.cam = s.cam;
+  const int n = static_cast<int>(s.frames.size());
+  const int64_t dt = s.frames[1].utime - s.frames[0].utime;
+  for (int k = 0; k < 2 * n - 1; ++k) {
+    const int i = k < n ? k : 2 * n - 2 - k;
+    Frame f = s.frames[i];
+    f.seq = static_cast<uint64_t>(k);
+    f.utime = s.frames[0].utime + k * dt;
+    if (f.depth_utime != 0) f.depth_utime = f.utime + (s.frames[i].depth_utime - s.frames[i].utime);
+    tb.frames.push_back(f);
+    tb.gt.push_back({f.utime * 1e-6, s.gt[i].T_world_cam});
+  }
+  VoParams off;
+  off.map_keyframes = 0;
+  VoParams on = off;
+  on.map_keyframes = 10;
+  const Run a = runVo(tb, off), b = runVo(tb, on);
+  int anchored_off = 0, anchored_on = 0, keyframes = 0;
+  for (const FrameResult& r : a.res) anchored_off += r.map_anchors;
+  for (const FrameResult& r : b.res) {
+    anchored_on += r.map_anchors > 1;  // more than its predecessor
+    keyframes += r.is_keyframe;
+  }
+  const Eigen::Isometry3d T0 = tb.gt[0].T_world_cam.inverse();
+  const double end_off = transErr(T0 * tb.gt.back().T_world_cam, a.est.back().T_world_cam);
+  const double end_on = transErr(T0 * tb.gt.back().T_world_cam, b.est.back().T_world_cam);
+  const double ate_off = computeAte(tb.gt, a.est).rmse_m, ate_on = computeAte(tb.gt, b.est).rmse_m;
+  INFO("end-point error without map " << end_off << " m, with " << end_on << " m; ATE " << ate_off << " / " << ate_on
+                                      << " m; " << anchored_on << " of " << keyframes << " keyframes anchored to several");
+  CHECK(anchored_off == 0);
+  CHECK(anchored_on > keyframes / 3);
+  CHECK(end_on < end_off);
+  CHECK(ate_on < ate_off);
+}
