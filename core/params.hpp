@@ -90,7 +90,7 @@ struct VoParams {
   /// Local map: a new keyframe is matched against up to this many earlier keyframes and its pose
   /// refined against all their points at once (0 = its predecessor's estimate only). Drift then
   /// grows per view left behind, not per keyframe.
-  int map_keyframes = 0;
+  int map_keyframes = 10;
   int map_min_inliers = 30;       ///< an earlier keyframe anchors the new one with at least this many refined inliers
   /// An anchor (or the joint refinement) that moves the new keyframe further from its tracked
   /// pose than this is refused (a false match on repeated texture, not drift), metres.

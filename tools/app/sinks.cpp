@@ -33,7 +33,7 @@ void TrajectorySink::flush() { writer_.flush(); }
 
 std::string StatsCsvSink::header() {
   return "seq,utime,status,reason,n_detected,n_with_depth,n_matched,n_loop1,n_loop2,"
-         "d_e1_used_m,d_e2_used_m,raises1,raises2,residual_rms_m,reference_reset,ref_seq,is_keyframe,params_version,"
+         "d_e1_used_m,d_e2_used_m,raises1,raises2,residual_rms_m,reference_reset,ref_seq,is_keyframe,params_version,map_anchors,"
          "ref_cur_tx,ref_cur_ty,ref_cur_tz,ref_cur_qx,ref_cur_qy,ref_cur_qz,ref_cur_qw,"
          "world_cur_tx,world_cur_ty,world_cur_tz,world_cur_qx,world_cur_qy,world_cur_qz,world_cur_qw,"
          "t_detect_ms,t_depth_ms,t_match_ms,t_ransac1_ms,t_ransac2_ms,t_refine_ms,t_total_ms,"
@@ -66,7 +66,7 @@ void StatsCsvSink::onFrame(const FrameResult& r, const RunCounters& c) {
   os << r.seq << ',' << r.utime << ',' << toString(r.status) << ',' << csvField(r.reason) << ',' << r.n_detected
      << ',' << r.n_with_depth << ',' << r.n_matched << ',' << r.n_loop1 << ',' << r.n_loop2 << ',' << r.d_e1_used_m
      << ',' << r.d_e2_used_m << ',' << r.raises1 << ',' << r.raises2 << ',' << r.residual_rms_m << ','
-     << (r.reference_reset ? 1 : 0) << ',' << r.ref_seq << ',' << (r.is_keyframe ? 1 : 0) << ',' << r.params_version;
+     << (r.reference_reset ? 1 : 0) << ',' << r.ref_seq << ',' << (r.is_keyframe ? 1 : 0) << ',' << r.params_version << ',' << r.map_anchors;
   poseFields(os, r.T_ref_cur);
   poseFields(os, r.T_world_cur);
   os << std::setprecision(6);
