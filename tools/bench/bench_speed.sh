@@ -13,8 +13,9 @@
 # The side-by-side frame time against OpenCV's RgbdOdometry is bench_vo's "x RgbdOdometry"
 # column (same frames, same process); this script measures the runtime around the odometry.
 #
-# Usage: bash tools/bench/bench_speed.sh [--reps N] [--data DIR] [--long-frames N] [--sources LIST]
+# Usage: bash tools/bench/bench_speed.sh [--reps N] [--data DIR] [--long-frames N] [--sources LIST] [--params P]
 #   LIST: comma list of rgbdvo sources (default tum:DATA/tum_fr1_xyz,tum:DATA/tum_fr1_rpy,synth:textured)
+#   P: `rgbdvo run --params` for every run (default: rgbdvo's own default, keyframe)
 set -euo pipefail
 here=$(cd "$(dirname "${BASH_SOURCE[0]}")/../.." && pwd)
 bin=${RGBDVO_BIN:-$here/build/bin/rgbdvo}
@@ -23,6 +24,7 @@ data=${RGBDVO_DATA:-$here/../shared/data}
 long_frames=3000
 sources=""
 synth_frames=300
+params=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --reps) reps=$2; shift 2 ;;
@@ -30,6 +32,7 @@ while [ $# -gt 0 ]; do
     --long-frames) long_frames=$2; shift 2 ;;
     --sources) sources=$2; shift 2 ;;
     --synth-frames) synth_frames=$2; shift 2 ;;
+    --params) params=(--params "$2"); shift 2 ;;
     *) echo "bench_speed: unknown option $1 (see the header of $0)" >&2; exit 2 ;;
   esac
 done
@@ -46,8 +49,8 @@ trap 'rm -rf "$tmp"' EXIT
 # One run; prints "throughput median_ms dropped lat_med lat_p99 processed".
 one() {
   local src=$1; shift
-  local extra=()
-  case "$src" in synth:*) extra=(--frames "$synth_frames") ;; esac
+  local extra=("${params[@]}")
+  case "$src" in synth:*) extra+=(--frames "$synth_frames") ;; esac
   local out
   if ! out=$("$bin" run --source "$src" "${extra[@]}" --trajectory "$tmp/t.txt" "$@" 2>&1); then
     echo "bench_speed: rgbdvo run --source $src $* failed:" >&2
@@ -68,7 +71,7 @@ stat() {
                   printf "%.4g [%.4g-%.4g]", m, v[1], v[NR] }'
 }
 
-echo "# bench_speed: $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), reps $reps"
+echo "# bench_speed: $(date -u +%FT%TZ), $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), reps $reps, params ${params[1]:-default}"
 echo
 echo "| source | mode | frames/s | VO ms/frame median | dropped | latency median ms | latency p99 ms |"
 echo "|---|---|---|---|---|---|---|"
@@ -91,7 +94,7 @@ done
 
 echo
 echo "## Memory over a ${long_frames}-frame synth:textured run (replay, RSS sampled every second)"
-"$bin" run --source synth:textured --frames "$long_frames" --trajectory "$tmp/long.txt" --stats "$tmp/long.csv" >"$tmp/long.out" 2>&1 &
+"$bin" run --source synth:textured --frames "$long_frames" "${params[@]}" --trajectory "$tmp/long.txt" --stats "$tmp/long.csv" >"$tmp/long.out" 2>&1 &
 pid=$!
 t0=$(date +%s.%N)
 : >"$tmp/rss"
