@@ -287,15 +287,17 @@ void Runtime::startKeyframeDetection() {
   });
 }
 
-void Runtime::collectKeyframeDetection(uint64_t next_seq) {
-  if (!keyframe_detection_.valid()) return;
+double Runtime::collectKeyframeDetection(uint64_t next_seq) {
+  if (!keyframe_detection_.valid()) return -1;
   const bool due = odometry_->pendingKeyframeDue() <= next_seq;
-  if (!due && keyframe_detection_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return;
+  if (!due && keyframe_detection_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return -1;
+  const auto t0 = Clock::now();
   try {
     odometry_->provideKeyframeDetection(keyframe_detection_.get());
   } catch (const std::exception&) {
     // The odometry detects the keyframe itself (and reports what is wrong with it).
   }
+  return msSince(t0);
 }
 
 void Runtime::voLoop(RunSummary& s) {
@@ -328,7 +330,7 @@ void Runtime::voLoop(RunSummary& s) {
     VoThreadTiming vt;
     FrameResult r;
     try {
-      collectKeyframeDetection(it->frame.seq);
+      vt.kf_wait_ms = collectKeyframeDetection(it->frame.seq);
       r = odometry_->process(it->frame);
       startKeyframeDetection();
     } catch (const std::exception& e) {

@@ -97,6 +97,7 @@ struct VoThreadTiming {
   double sinks_ms = 0;    ///< all sinks' onFrame
   double total_ms = 0;    ///< pop-to-done for the frame (excludes waiting for it)
   double latency_ms = 0;  ///< from the source's delivery (paced replay: the frame's due time) to the sinks done: pose published
+  double kf_wait_ms = -1; ///< waiting for the second core's keyframe detection before this frame (-1: none handed in)
 };
 
 /// What a run did.
@@ -164,7 +165,9 @@ class Runtime {
   /// Keyframe detection on a second thread: started when the odometry names a pending keyframe,
   /// handed back before the frame that is due to adopt it.
   void startKeyframeDetection();
-  void collectKeyframeDetection(uint64_t next_seq);
+  /// Hands a finished (or due) keyframe detection to the odometry; returns the ms waited for it,
+  /// -1 when none was handed in.
+  double collectKeyframeDetection(uint64_t next_seq);
 
   std::unique_ptr<FrameSource> source_;
   CameraIntrinsics camera_;
