@@ -681,7 +681,10 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   std::vector<Eigen::Vector3d> raw_points;  // cur's points before synchronisation (when cur_synced)
   bool cur_synced = false;
   std::vector<Eigen::Matrix3d> cov_cur;
-  if (!from_flow || e.inliers < p.kf_min_inliers) {
+  // A tracked estimate with inliers between flow_min_inliers and kf_min_inliers stands: the frame
+  // becomes the next keyframe, detected off the tracking path when keyframes are deferred.
+  const int check_below = p.keyframe_delay > 0 ? std::min(p.flow_min_inliers, p.kf_min_inliers) : p.kf_min_inliers;
+  if (!from_flow || e.inliers < check_below) {
     ensureDetected();
     r.n_detected = cur.n_detected;
     r.n_with_depth = cur.size();

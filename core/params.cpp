@@ -43,6 +43,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"keyframe_delay", "frames", 0, 10, &VoParams::keyframe_delay, "keyframe method with flow: a new keyframe is adopted this many frames after it was chosen (its detection can run meanwhile)", false},
       {"max_speed_m_s", "m/s", 0.0, 100.0, &VoParams::max_speed_m_s, "keyframe method: an estimate moving the camera faster fails the frame (0 = no bound)", false},
       {"track_flow", "", 0, 1, &VoParams::track_flow, "keyframe method: 1 = track the keyframe's keypoints by optical flow, detect only for new keyframes; 0 = detect and match every frame", false},
+      {"flow_min_inliers", "", 6, 5000, &VoParams::flow_min_inliers, "keyframe method with flow and deferred keyframes: fewer tracked inliers are checked by detecting and matching at once", false},
       {"flow_window_px", "px", 5, 61, &VoParams::flow_window_px, "keyframe method: optical-flow window side", false},
       {"flow_levels", "", 0, 6, &VoParams::flow_levels, "keyframe method: optical-flow pyramid levels above the image", false},
       {"flow_check_px", "px", 0.0, 10.0, &VoParams::flow_check_px, "keyframe method: forward-backward flow check bound (0 = off)", false},

@@ -84,6 +84,11 @@ struct VoParams {
   /// With track_flow: a keyframe is replaced once it is this many frames old (0 = only when the
   /// inliers run short): flow follows the keyframe's patches, which warp as the view changes.
   int kf_max_age = 10;
+  /// With track_flow and keyframe_delay > 0: a tracked estimate with fewer refined inliers than
+  /// this is checked against detecting and matching the frame at once (on the tracking path);
+  /// between this and kf_min_inliers the tracked estimate stands and the frame becomes the next
+  /// (deferred) keyframe. At kf_min_inliers or above it, every short track is checked.
+  int flow_min_inliers = 150;
   int flow_window_px = 21;        ///< Lucas-Kanade window side, pixels
   int flow_levels = 3;            ///< pyramid levels above the full image
   double flow_check_px = 0.5;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
