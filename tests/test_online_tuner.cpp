@@ -18,6 +18,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <mutex>
 #include <random>
 #include <thread>
@@ -77,22 +78,28 @@ struct PlaneStream {
   }
 };
 
+// Delivers frames 0..n-1 of the stream; with `more`, keeps delivering past n while more(i) is
+// true for the next frame i (capture thread), up to `cap` frames.
 class StreamSource : public FrameSource {
  public:
-  StreamSource(const PlaneStream& s, int n) : s_(s), n_(n) {}
+  StreamSource(const PlaneStream& s, int n, std::function<bool(int)> more = {}, int cap = 0)
+      : s_(s), n_(n), more_(std::move(more)), cap_(cap) {}
   SourceItem next() override {
     SourceItem it;
-    if (i_ >= n_) return it;
+    if (i_ >= n_ && !(more_ && i_ < cap_ && more_(i_))) return it;
     it.kind = SourceItem::Kind::kFrame;
     it.frame = s_.frame(i_++);
     return it;
   }
   CameraIntrinsics camera() const override { return s_.cam; }
   std::string describe() const override { return "plane stream"; }
+  int delivered() const { return i_; }
 
  private:
   const PlaneStream& s_;
   int n_;
+  std::function<bool(int)> more_;
+  int cap_;
   int i_ = 0;
 };
 
@@ -502,8 +509,30 @@ TEST_CASE("In the runtime, new parameters take effect only between frames, and e
   s.dark_to = 1 << 30;
   OnlineTunerOptions opt = fastOptions();
   const VoParams offline = testParams();
-  Runtime rt(std::make_unique<StreamSource>(s, 26), s.cam, withDetectionFloor(offline, opt));
+  // The stream runs at the VO's pace, the jobs on their own thread: how many frames a job
+  // spans depends on the machine's load (under ASan on two busy cores, more than 26). So the
+  // source goes on past 26 frames until the VO has processed 5 frames after the first handover
+  // (the swap is then exercised against a VO processing frames), up to 2000 frames; a tuner
+  // that never hands anything over still fails below. The VO thread alone writes `seen`;
+  // `processed` is what the capture thread may read of it.
+  std::atomic<OnlineTuner*> tuner_ptr{nullptr};
+  std::atomic<int> processed{0};
+  std::atomic<int> first_handover_at{-1};
+  auto more = [&](int) {
+    const OnlineTuner* tu = tuner_ptr.load();
+    if (first_handover_at.load() < 0 && tu && tu->counters().handovers > 0)
+      first_handover_at.store(processed.load());  // only this thread writes it
+    const int at = first_handover_at.load();
+    if (at >= 0 && processed.load() >= at + 5) return false;
+    // Bounded queue, blocking: no need to run far ahead of the VO.
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+    return true;
+  };
+  auto source = std::make_unique<StreamSource>(s, 26, more, 2000);
+  const StreamSource* src = source.get();
+  Runtime rt(std::move(source), s.cam, withDetectionFloor(offline, opt));
   auto tuner = attachOnlineTuner(rt, offline, opt);
+  tuner_ptr = tuner.get();
   struct Seen {
     int version, odo_version;
     int n_with_depth, expected_with_depth;
@@ -524,6 +553,7 @@ TEST_CASE("In the runtime, new parameters take effect only between frames, and e
     for (const auto& k : rt.odometry().lastDetection()->keypoints) expect += k.response >= tau;
     x.expected_with_depth = expect;
     seen.push_back(x);
+    processed.store(static_cast<int>(seen.size()));
   });
   auto log = std::make_shared<EventLog>();
   struct Collect : TuningEventSink {
@@ -535,7 +565,9 @@ TEST_CASE("In the runtime, new parameters take effect only between frames, and e
   rt.addTuningEventSink(collect);
   const RunSummary sum = rt.run();
   REQUIRE(!sum.failed);
-  REQUIRE(seen.size() == 26);
+  REQUIRE(seen.size() == static_cast<size_t>(src->delivered()));
+  REQUIRE(seen.size() >= 26);
+  INFO(seen.size() << " frames, first handover after frame " << first_handover_at.load());
   int versions = 0;
   for (size_t i = 0; i < seen.size(); ++i) {
     CHECK(seen[i].version == seen[i].odo_version);
