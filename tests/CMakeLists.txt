@@ -18,13 +18,21 @@ file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 # --warn NoTests: a test whose name reached Catch mangled (it matches nothing) fails instead of
 # passing with nothing run; test_names_unsplit refuses the ';' that would mangle it.
+# COST: ctest -j starts the tests of these executables first (the longest cases, above all under
+# ASan, where `rgbdvo tune` in test_tuner_cli takes ~400 s: started last, it ran alone while the
+# other job slot stood idle). Once ctest has timed a run, its own measurements take over.
+set(RGBDVO_LONG_TESTS test_tuner_cli test_tuner_cache test_tuner_mpi test_keyframe test_synth)
 set(RGBDVO_TEST_EXES "")
 foreach(src ${RGBDVO_TEST_SOURCES})
   get_filename_component(name ${src} NAME_WE)
   add_executable(${name} ${src})
   target_link_libraries(${name} PRIVATE rgbdvo_test_main rgbdvo_app)
   add_dependencies(${name} rgbdvo)
-  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600)
+  set(cost 1)
+  if(name IN_LIST RGBDVO_LONG_TESTS)
+    set(cost 100)
+  endif()
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 COST ${cost})
   string(APPEND RGBDVO_TEST_EXES "$<TARGET_FILE:${name}>|")
 endforeach()
 add_test(NAME test_names_unsplit

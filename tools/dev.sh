@@ -2,8 +2,8 @@
 # rgbdvo developer entry point: installs what is missing (Debian bookworm, apt), builds, and
 #   demo  runs the main job on the embedded default (no camera, no download)
 #   test      runs the whole test suite
-#   sanitize  ASan+UBSan build + every test + short fuzz runs, TSan build + the threaded tests
-#             (tools/sanitize.sh; run by hand, not yet a CI gate)
+#   sanitize  ASan+UBSan build + the test suite (less figure/timing tests) + short fuzz runs,
+#             TSan build + the threaded tests (tools/sanitize.sh; CI's second stage, .ci/sanitize)
 #   fuzz      long fuzz runs: bash tools/dev.sh fuzz [SECONDS] [NAME...] (tools/fuzz.sh)
 #   build     only builds
 # Usage: bash tools/dev.sh demo|test|sanitize|fuzz|build

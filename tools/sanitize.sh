@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# Sanitizer stage of CI (tools/dev.sh sanitize runs it; so does .ci/run after the test command):
+# Sanitizer stage of CI (tools/dev.sh sanitize runs it; .ci/run calls it through .ci/sanitize
+# after the test command):
 #   asan   clang, -fsanitize=address,undefined,float-cast-overflow (UB is fatal), the libraries,
-#          every test and the fuzz harnesses (no benchmarks) in build-asan/; runs the whole ctest
-#          suite, then test_lcm 10 times more (its dispatch once failed only under ASan), then
-#          each fuzz harness for RGBDVO_FUZZ_SECONDS (default 30 s).
+#          every test and the fuzz harnesses (no benchmarks) in build-asan/; runs the ctest suite
+#          less the tests listed in asan() below (the Release stage runs them), then test_lcm 10
+#          times more (its dispatch once failed only under ASan), then each fuzz harness for
+#          RGBDVO_FUZZ_SECONDS (default 30 s).
 #   tsan   clang, -fsanitize=thread, in build-tsan/: the runtime, LCM and on-line tuner tests.
 # Usage: bash tools/sanitize.sh [asan|tsan|all|configure-asan|configure-tsan]   (default all)
 # Third-party reports are suppressed by name in tools/sanitize/*.supp (never by turning a
@@ -49,15 +51,27 @@ asan() {
   # keeps the drivers mapped to the end, drivers/openni2/openni2_source.cpp): their stacks reach
   # those libraries only with the slow unwinder, which the suppression by name needs. Every
   # other test keeps the fast one.
-  # Left out here (run by the Release suite): tests of figures or of timing, not of memory
-  # safety, and the two longest end-to-end runs. The two 300-frame VO accuracy runs take > 10 min
-  # each under ASan on 2 busy cores; the keypoint count of one rendered frame (188 vs >= 200) and
-  # the paper method's recorded synthetic trajectory differ under clang -O1 from gcc -O3; the
-  # .oni-vs-TUM comparison records a real-time fake device that ASan slows below its 2 s frame
-  # timeout; test_tuner_mpi's two `rgbdvo tune` resume/MPI runs take 250 s and 100 s in Release
-  # and hit the 600 s test timeout under ASan (test_tuner_cli runs `rgbdvo tune` under ASan).
+  # Left out here (run by the Release suite): tests of figures, accuracy, determinism or timing,
+  # not of memory safety, whose code paths the tests kept here run too, and the two longest
+  # end-to-end runs. The two 300-frame VO accuracy runs take > 10 min each under ASan on 2 busy
+  # cores; the keypoint count of one rendered frame (188 vs >= 200) and the paper method's
+  # recorded synthetic trajectory differ under clang -O1 from gcc -O3; the .oni-vs-TUM comparison
+  # records a real-time fake device that ASan slows below its 2 s frame timeout; test_tuner_mpi's
+  # two `rgbdvo tune` resume/MPI runs take 250 s and 100 s in Release and hit the 600 s test
+  # timeout under ASan (test_tuner_cli runs `rgbdvo tune` under ASan).
+  # Left out to fit CI's 90 minutes (ASan times on the loaded 2-core machine): the cache's
+  # bit-for-bit comparison with full re-runs (500 s; the cache runs in the other test_tuner_cache
+  # cases), the paper method's recorded TUM trajectories (275 s; the paper method runs in
+  # test_odometry), the renderer's seed determinism (175 s) and the textured-vs-TUM keypoint count
+  # (75 s; the renderer runs in the other test_synth cases), and three keyframe-method accuracy or
+  # determinism runs (140-165 s each; the motion-prior bridge and the optical-flow equality test
+  # run keyframe switches, flow tracking and detection).
   local skip='openni2|VO on textured, 300 frames|VO on low-texture: the segment drops|low-texture: the designated segment'
   skip+='|paper method: synthetic frames give the recorded trajectory|^test_tuner_mpi:'
+  skip+='|Cached evaluation equals a full re-run|paper method: shared TUM frames give the recorded trajectories'
+  skip+='|One seed gives byte-identical frames|AKAZE finds as many keypoints on textured frames'
+  skip+='|keyframe method is deterministic per seed|keyframe method recovers a rendered trajectory'
+  skip+='|optical-flow tracking detects only for keyframes'
   local oni_skip='openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay'
   local rc=0 log=build-asan/ctest-asan.log
   # The whole output goes to the log; its tail (the summary and any failed test) to stdout.
