@@ -147,29 +147,49 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
   return out;
 }
 
-FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
+FrameFeatures FrameFeatures::sameFrame() const {
   FrameFeatures out;
-  out.seq = all.seq;
-  out.utime = all.utime;
-  out.depth_utime = all.depth_utime;
-  out.depth = all.depth;
-  out.grey = all.grey;
+  out.seq = seq;
+  out.utime = utime;
+  out.depth_utime = depth_utime;
+  out.depth = depth;
+  out.grey = grey;
+  return out;
+}
+
+FrameFeatures selectByResponse(const FrameFeatures& all, double tau_a) {
+  FrameFeatures out = all.sameFrame();
   out.tau_a = tau_a;
   const float tau = static_cast<float>(tau_a);
+  size_t n_resp = 0;
+  for (float r : all.detected_response) n_resp += r >= tau;
+  out.detected_response.reserve(n_resp);
   for (float r : all.detected_response)
     if (r >= tau) out.detected_response.push_back(r);
   out.n_detected = static_cast<int>(out.detected_response.size());
+  const int n = all.size();
   std::vector<int> keep;
-  for (int i = 0; i < all.size(); ++i)
+  keep.reserve(n);
+  for (int i = 0; i < n; ++i)
     if (all.keypoints[i].response >= tau) keep.push_back(i);
-  out.keypoints.reserve(keep.size());
-  out.points.reserve(keep.size());
-  out.descriptors.create(static_cast<int>(keep.size()), all.descriptors.cols > 0 ? all.descriptors.cols : 61, CV_8UC1);
-  for (size_t j = 0; j < keep.size(); ++j) {
-    out.keypoints.push_back(all.keypoints[keep[j]]);
-    out.points.push_back(all.points[keep[j]]);
-    all.descriptors.row(keep[j]).copyTo(out.descriptors.row(static_cast<int>(j)));
-    out.source_index.push_back(all.source_index.empty() ? keep[j] : all.source_index[keep[j]]);
+  const size_t m = keep.size();
+  out.keypoints.resize(m);
+  out.points.resize(m);
+  out.source_index.resize(m);
+  const int cols = all.descriptors.cols > 0 ? all.descriptors.cols : 61;
+  out.descriptors.create(static_cast<int>(m), cols, CV_8UC1);
+  // The tuner selects once per candidate and frame: one memcpy per descriptor row (AKAZE's are
+  // CV_8UC1, one row per keypoint) instead of a row header and copyTo, which made selection most
+  // of a cached candidate's cost. Any other layout takes copyTo.
+  const bool rows_of_bytes = all.descriptors.type() == CV_8UC1 && all.descriptors.rows == n;
+  const size_t row_bytes = static_cast<size_t>(cols);
+  for (size_t j = 0; j < m; ++j) {
+    const int k = keep[j];
+    out.keypoints[j] = all.keypoints[k];
+    out.points[j] = all.points[k];
+    if (rows_of_bytes) std::memcpy(out.descriptors.ptr(static_cast<int>(j)), all.descriptors.ptr(k), row_bytes);
+    else all.descriptors.row(k).copyTo(out.descriptors.row(static_cast<int>(j)));
+    out.source_index[j] = all.source_index.empty() ? k : all.source_index[k];
   }
   return out;
 }

@@ -36,6 +36,10 @@ struct FrameFeatures {
   double detect_ms = 0, depth_ms = 0;      ///< stage times of the detection that produced the set
 
   int size() const { return static_cast<int>(keypoints.size()); }
+  /// A new set for the same frame: seq, utime, depth_utime and the depth and grey images
+  /// (shared, not copied); no keypoints, tau_a 0, stage times 0, has_detection left true for
+  /// the caller that fills in the keypoints.
+  FrameFeatures sameFrame() const;
 };
 
 /// Detects and describes AKAZE keypoints at `p.tau_a`, keeps those with valid depth (inside

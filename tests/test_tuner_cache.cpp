@@ -228,47 +228,6 @@ TEST_CASE("A cache built from already extracted features (the on-line window) eq
   CHECK_THROWS_AS(SequenceCache(seq, std::move(short_list), VoParams{}, kTauLo), std::invalid_argument);
 }
 
-TEST_CASE("selectByResponseFast gives core's selectByResponse field for field, and the same cached trajectories", "[cache][data]") {
-  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
-  cv::setNumThreads(1);
-  auto seq = loadPrefix(dir, 12);
-  SequenceCache cache(seq, VoParams{}, kTauLo);
-  for (int i = 0; i < cache.frames(); ++i) {
-    const FrameFeatures* all = cache.features(i);
-    if (!all) continue;
-    for (double tau : {kTauLo, 3e-4, 1.3e-3, 2e-3, 9e-3, 0.5}) {
-      CAPTURE(i, tau);
-      const FrameFeatures a = selectByResponse(*all, tau), b = selectByResponseFast(*all, tau);
-      CHECK(a.seq == b.seq);
-      CHECK(a.utime == b.utime);
-      CHECK(a.depth_utime == b.depth_utime);
-      CHECK(a.depth.data == b.depth.data);
-      CHECK(a.tau_a == b.tau_a);
-      CHECK(a.n_detected == b.n_detected);
-      CHECK(a.detected_response == b.detected_response);
-      CHECK(a.source_index == b.source_index);
-      CHECK(a.points == b.points);
-      REQUIRE(a.keypoints.size() == b.keypoints.size());
-      for (size_t k = 0; k < a.keypoints.size(); ++k) {
-        CHECK(a.keypoints[k].pt == b.keypoints[k].pt);
-        CHECK(a.keypoints[k].response == b.keypoints[k].response);
-        CHECK(a.keypoints[k].angle == b.keypoints[k].angle);
-        CHECK(a.keypoints[k].size == b.keypoints[k].size);
-        CHECK(a.keypoints[k].octave == b.keypoints[k].octave);
-      }
-      CHECK(a.descriptors.size() == b.descriptors.size());
-      CHECK(a.descriptors.type() == b.descriptors.type());
-      if (!a.descriptors.empty()) CHECK(cv::countNonZero(a.descriptors != b.descriptors) == 0);
-    }
-  }
-  for (const char* n : {"manual", "op2"}) {
-    const VoRun f = cache.run(namedParams(n), true, SequenceCache::Selection::kFast);
-    const VoRun c = cache.run(namedParams(n), true, SequenceCache::Selection::kCore);
-    REQUIRE(f.est.size() == c.est.size());
-    for (size_t k = 0; k < f.est.size(); ++k) CHECK(f.est[k].T_world_cam.matrix() == c.est[k].T_world_cam.matrix());
-  }
-}
-
 TEST_CASE("The keyframe method is served by the cache: non-consecutive (keyframe, frame) tables built on demand, ATE as a full run's",
           "[cache][data]") {
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");

@@ -4,7 +4,6 @@
 
 #include <atomic>
 #include <chrono>
-#include <cstring>
 #include <condition_variable>
 #include <filesystem>
 #include <stdexcept>
@@ -53,44 +52,6 @@ void addPose(VoRun& out, const FrameResult& r) {
 }
 
 }  // namespace
-
-FrameFeatures selectByResponseFast(const FrameFeatures& all, double tau_a) {
-  FrameFeatures out;
-  out.seq = all.seq;
-  out.utime = all.utime;
-  out.depth_utime = all.depth_utime;
-  out.depth = all.depth;
-  out.grey = all.grey;
-  out.tau_a = tau_a;
-  const float tau = static_cast<float>(tau_a);
-  size_t n_resp = 0;
-  for (float r : all.detected_response) n_resp += r >= tau;
-  out.detected_response.reserve(n_resp);
-  for (float r : all.detected_response)
-    if (r >= tau) out.detected_response.push_back(r);
-  out.n_detected = static_cast<int>(out.detected_response.size());
-  const int n = all.size();
-  if (all.descriptors.type() != CV_8UC1 || all.descriptors.rows != n) return selectByResponse(all, tau_a);
-  std::vector<int> keep;
-  keep.reserve(n);
-  for (int i = 0; i < n; ++i)
-    if (all.keypoints[i].response >= tau) keep.push_back(i);
-  const size_t m = keep.size();
-  out.keypoints.resize(m);
-  out.points.resize(m);
-  out.source_index.resize(m);
-  const int cols = all.descriptors.cols > 0 ? all.descriptors.cols : 61;
-  out.descriptors.create(static_cast<int>(m), cols, CV_8UC1);
-  const size_t row_bytes = static_cast<size_t>(cols) * all.descriptors.elemSize();
-  for (size_t j = 0; j < m; ++j) {
-    const int k = keep[j];
-    out.keypoints[j] = all.keypoints[k];
-    out.points[j] = all.points[k];
-    std::memcpy(out.descriptors.ptr(static_cast<int>(j)), all.descriptors.ptr(k), row_bytes);
-    out.source_index[j] = all.source_index.empty() ? k : all.source_index[k];
-  }
-  return out;
-}
 
 Sequence loadTumSequence(const std::string& dir, const SourceOptions& opt, int max_frames) {
   Sequence s;
@@ -236,7 +197,7 @@ bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::
 
 bool SequenceCache::compatible(const VoParams& p, std::string* why) const { return cacheServes(detect_, tau_lo_, p, why); }
 
-VoRun SequenceCache::run(const VoParams& p, bool keep_frames, Selection sel) const {
+VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
   std::string why;
   if (!compatible(p, &why)) throw std::invalid_argument("feature cache: " + seq_->name + ": " + why);
   Odometry odo(seq_->cam, p);
@@ -247,9 +208,8 @@ VoRun SequenceCache::run(const VoParams& p, bool keep_frames, Selection sel) con
   out.est.reserve(features_.size());
   for (int i = 0; i < frames(); ++i) {
     // A bad frame takes the odometry's own path (status kBadFrame, pose held), as in runFull.
-    FrameResult r = !features_[i]            ? odo.process(seq_->frames[i])
-                    : sel == Selection::kFast ? odo.processFeatures(selectByResponseFast(*features_[i], p.tau_a))
-                                              : odo.processFeatures(selectByResponse(*features_[i], p.tau_a));
+    FrameResult r = !features_[i] ? odo.process(seq_->frames[i])
+                                  : odo.processFeatures(selectByResponse(*features_[i], p.tau_a));
     addPose(out, r);
     if (keep_frames) out.frames.push_back(std::move(r));
   }

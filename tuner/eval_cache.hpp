@@ -65,11 +65,6 @@ struct VoRun {
   int failed = 0;                  ///< frames with a failure status (not counting the first / bad frames)
 };
 
-/// selectByResponse (core/features.hpp) with the same result, field for field, bit for bit, for
-/// the candidate replay: descriptor rows are copied with one memcpy each instead of a cv::Mat
-/// row header and copyTo per keypoint, which made selection most of a cached candidate's cost.
-FrameFeatures selectByResponseFast(const FrameFeatures& all, double tau_a);
-
 /// Per-sequence cache of the theta-independent work.
 class SequenceCache {
  public:
@@ -97,11 +92,8 @@ class SequenceCache {
   /// Exactly rgbdvo::crossCheckMatch(ref, cur, max_hamming). Thread-safe.
   std::vector<Match> match(const FrameFeatures& ref, const FrameFeatures& cur, int max_hamming) const;
 
-  /// How run() selects a candidate's keypoints: selectByResponseFast (default) or core's
-  /// selectByResponse (same result; for benchmarks).
-  enum class Selection { kFast, kCore };
   /// VO over the sequence from the cache. Precondition: compatible(p). Deterministic.
-  VoRun run(const VoParams& p, bool keep_frames = false, Selection sel = Selection::kFast) const;
+  VoRun run(const VoParams& p, bool keep_frames = false) const;
 
   struct Stats {
     double detect_s = 0;        ///< wall time of the detection pass

@@ -4,9 +4,8 @@
 //   build/bin/bench_dataset costs --sequence SPEC [--sequence SPEC ...] [--frames N] [--thetas M] [--reps R]
 //       Per sequence, on one thread (cv::setNumThreads(1)), thread CPU time and wall time:
 //       loading (decode / render), AKAZE detection at tau_lo, the consecutive distance tables, and
-//       one cached candidate run, per frame; the candidate with core's selectByResponse and with
-//       selectByResponseFast, interleaved per repetition (ratio per repetition; both must give
-//       the same trajectory). Then the model below from the measured per-frame costs.
+//       one cached candidate run, per frame (median over the repetitions). Then the model below
+//       from the measured per-frame costs.
 //   build/bin/bench_dataset model --load-ms L --detect-ms D --table-ms T --run-ms C [--bytes-per-frame B]
 //       The model alone, from given per-frame costs.
 //
@@ -166,37 +165,22 @@ int costs(const cli::Args& a) {
     std::mt19937_64 rng(1);
     std::vector<std::pair<std::string, VoParams>> thetas{{"op2", base}};
     for (int k = 0; k < n_thetas; ++k) thetas.emplace_back("random" + std::to_string(k), space.apply(base, randomPoint(space.dims(), rng)));
-    std::vector<double> fast_ms, core_ms, ratios;
-    bool same = true;
+    std::vector<double> run_ms;
     for (int r = 0; r < reps; ++r)
       for (const auto& [name, p] : thetas) {
-        double t = threadCpu();
-        const VoRun vf = cache.run(p, false, SequenceCache::Selection::kFast);
-        const double f = threadCpu() - t;
-        t = threadCpu();
-        const VoRun vc = cache.run(p, false, SequenceCache::Selection::kCore);
-        const double c = threadCpu() - t;
-        fast_ms.push_back(1e3 * f / n);
-        core_ms.push_back(1e3 * c / n);
-        ratios.push_back(c / f);
-        for (size_t i = 0; i < vf.est.size() && same; ++i)
-          same = vf.est.size() == vc.est.size() && vf.est[i].T_world_cam.matrix() == vc.est[i].T_world_cam.matrix();
-        same = same && vf.est.size() == vc.est.size();
+        const double t = threadCpu();
+        cache.run(p, false);
+        run_ms.push_back(1e3 * (threadCpu() - t) / n);
       }
-    std::printf("  candidate %8.3f ms/frame CPU with selectByResponseFast, %.3f with core's selectByResponse "
-                "(median of %zu runs; core/fast per run: median %.2fx, min %.2fx, max %.2fx); trajectories %s\n",
-                median(fast_ms), median(core_ms), fast_ms.size(), median(ratios),
-                *std::min_element(ratios.begin(), ratios.end()), *std::max_element(ratios.begin(), ratios.end()),
-                same ? "identical" : "DIFFER");
+    std::printf("  candidate %8.3f ms/frame CPU (median of %zu runs)\n", median(run_ms), run_ms.size());
     const double build = load_cpu + det_cpu + tab_cpu;
-    std::printf("  40 x 20 PSO on this sequence, one core: cache %.1f s, 840 candidates %.1f s (fast) / %.1f s (core): "
-                "the search is %.0f%% of the total (fast)\n",
-                build, 840 * median(fast_ms) * n / 1e3, 840 * median(core_ms) * n / 1e3,
-                100 * 840 * median(fast_ms) * n / 1e3 / (build + 840 * median(fast_ms) * n / 1e3));
+    const double search = 840 * median(run_ms) * n / 1e3;
+    std::printf("  40 x 20 PSO on this sequence, one core: cache %.1f s, 840 candidates %.1f s: the search is %.0f%% of the total\n",
+                build, search, 100 * search / (build + search));
     total.load += 1e3 * load_cpu;
     total.detect += 1e3 * det_cpu;
     total.table += 1e3 * tab_cpu;
-    total.run += median(fast_ms) * n;
+    total.run += median(run_ms) * n;
     total.bytes_per_frame += static_cast<double>(st.bytes);
     total_frames += n;
   }
