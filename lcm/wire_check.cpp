@@ -96,71 +96,74 @@ class Walker {
 
 constexpr size_t kI8 = 1, kI16 = 2, kI32 = 4, kI64 = 8, kF32 = 4, kF64 = 8, kBool = 1;
 
+// Every rgbdvo type opens with its fingerprint and `int64_t utime`: the walk of Msg checks those,
+// then `fields(w)` walks the rest of its .lcm field list.
+template <class Msg, class Fields>
+WireCheck walk(const void* data, size_t size, Fields fields) {
+  Walker w(data, size, Msg::getTypeName());
+  w.fingerprint(Msg::getHash());
+  w.fixed("utime", kI64);
+  fields(w);
+  return w.result();
+}
+
 }  // namespace
 
 WireCheck check(const void* data, size_t size, const rgbdvo::pose_t*) {
-  Walker w(data, size, "pose_t");
-  w.fingerprint(rgbdvo::pose_t::getHash());
-  w.fixed("utime", kI64);
-  w.fixed("pos", kF64, 3);
-  w.fixed("vel", kF64, 3);
-  w.fixed("orientation", kF64, 4);
-  w.fixed("rotation_rate", kF64, 3);
-  w.fixed("accel", kF64, 3);
-  return w.result();
+  return walk<rgbdvo::pose_t>(data, size, [](Walker& w) {
+    w.fixed("pos", kF64, 3);
+    w.fixed("vel", kF64, 3);
+    w.fixed("orientation", kF64, 4);
+    w.fixed("rotation_rate", kF64, 3);
+    w.fixed("accel", kF64, 3);
+  });
 }
 
 WireCheck check(const void* data, size_t size, const rgbdvo::odometry_t*) {
-  Walker w(data, size, "odometry_t");
-  w.fingerprint(rgbdvo::odometry_t::getHash());
-  w.fixed("utime", kI64);
-  w.fixed("seq", kI64);
-  w.fixed("ref_seq", kI64);
-  w.fixed("is_keyframe", kBool);
-  w.fixed("status", kI8);
-  w.fixed("reference_reset", kBool);
-  w.fixed("translation", kF64, 3);
-  w.fixed("orientation", kF64, 4);
-  w.fixed("n_detected .. n_loop2", kI32, 5);
-  w.fixed("residual_rms_m, d_e1_used_m, d_e2_used_m", kF64, 3);
-  w.fixed("raises1, raises2", kI16, 2);
-  w.fixed("t_detect_ms .. t_total_ms", kF32, 7);
-  w.fixed("dropped_frames, skipped_frames", kI64, 2);
-  w.fixed("params_version", kI32);
-  return w.result();
+  return walk<rgbdvo::odometry_t>(data, size, [](Walker& w) {
+    w.fixed("seq", kI64);
+    w.fixed("ref_seq", kI64);
+    w.fixed("is_keyframe", kBool);
+    w.fixed("status", kI8);
+    w.fixed("reference_reset", kBool);
+    w.fixed("translation", kF64, 3);
+    w.fixed("orientation", kF64, 4);
+    w.fixed("n_detected .. n_loop2", kI32, 5);
+    w.fixed("residual_rms_m, d_e1_used_m, d_e2_used_m", kF64, 3);
+    w.fixed("raises1, raises2", kI16, 2);
+    w.fixed("t_detect_ms .. t_total_ms", kF32, 7);
+    w.fixed("dropped_frames, skipped_frames", kI64, 2);
+    w.fixed("params_version", kI32);
+  });
 }
 
 WireCheck check(const void* data, size_t size, const rgbdvo::tuning_event_t*) {
-  Walker w(data, size, "tuning_event_t");
-  w.fingerprint(rgbdvo::tuning_event_t::getHash());
-  w.fixed("utime", kI64);
-  w.fixed("kind", kI8);
-  w.fixed("job_id, trigger_seq, window_first_seq, window_last_seq", kI64, 4);
-  w.fixed("evaluations", kI32);
-  w.fixed("duration_ms", kF64);
-  w.fixed("theta_old", kF64, 5);
-  w.fixed("theta_new", kF64, 5);
-  const int n_extra = w.count16("n_extra");
-  for (int i = 0; i < n_extra; ++i) w.string("extra_names[]");
-  w.fixed("extra_old", kF64, static_cast<size_t>(n_extra));
-  w.fixed("extra_new", kF64, static_cast<size_t>(n_extra));
-  w.fixed("fitness_before, fitness_after", kF64, 2);
-  w.fixed("params_version", kI32);
-  w.string("message");
-  return w.result();
+  return walk<rgbdvo::tuning_event_t>(data, size, [](Walker& w) {
+    w.fixed("kind", kI8);
+    w.fixed("job_id, trigger_seq, window_first_seq, window_last_seq", kI64, 4);
+    w.fixed("evaluations", kI32);
+    w.fixed("duration_ms", kF64);
+    w.fixed("theta_old", kF64, 5);
+    w.fixed("theta_new", kF64, 5);
+    const int n_extra = w.count16("n_extra");
+    for (int i = 0; i < n_extra; ++i) w.string("extra_names[]");
+    w.fixed("extra_old", kF64, static_cast<size_t>(n_extra));
+    w.fixed("extra_new", kF64, static_cast<size_t>(n_extra));
+    w.fixed("fitness_before, fitness_after", kF64, 2);
+    w.fixed("params_version", kI32);
+    w.string("message");
+  });
 }
 
 WireCheck check(const void* data, size_t size, const rgbdvo::info_t*) {
-  Walker w(data, size, "info_t");
-  w.fingerprint(rgbdvo::info_t::getHash());
-  w.fixed("utime", kI64);
-  w.string("version");
-  w.string("source");
-  w.string("params");
-  w.fixed("body_camera_translation", kF64, 3);
-  w.fixed("body_camera_orientation", kF64, 4);
-  w.string("frames");
-  return w.result();
+  return walk<rgbdvo::info_t>(data, size, [](Walker& w) {
+    w.string("version");
+    w.string("source");
+    w.string("params");
+    w.fixed("body_camera_translation", kF64, 3);
+    w.fixed("body_camera_orientation", kF64, 4);
+    w.string("frames");
+  });
 }
 
 }  // namespace lcmwire
