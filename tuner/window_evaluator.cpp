@@ -107,7 +107,7 @@ uint64_t TableCache::hits() const {
 
 WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIntrinsics& cam, FitnessOptions opt,
                                  std::shared_ptr<TableCache> cache)
-    : frames_(std::move(frames)), cam_(cam), opt_(std::move(opt)), cache_(std::move(cache)) {
+    : frames_(std::move(frames)), cache_(std::move(cache)), cam_(cam), opt_(std::move(opt)) {
   if (frames_.size() < 2)
     throw std::invalid_argument("tuning window has " + std::to_string(frames_.size()) + " frames: need at least 2");
   if (std::string e = opt_.validate(); !e.empty()) throw std::invalid_argument("on-line fitness: " + e);
