@@ -461,12 +461,7 @@ FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const
       index.push_back(i);
     }
 
-  FrameFeatures out;
-  out.seq = cur.seq;
-  out.utime = cur.utime;
-  out.depth_utime = cur.depth_utime;
-  out.depth = cur.depth;
-  out.grey = cur.grey;
+  FrameFeatures out = cur.sameFrame();
   out.tau_a = kf.f.tau_a;
   std::vector<int> keep;
   liftWithDepth(px, cur.depth, cam_, p, &keep, &out.points);
