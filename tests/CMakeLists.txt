@@ -18,6 +18,9 @@ file(GLOB RGBDVO_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test
 list(REMOVE_ITEM RGBDVO_TEST_SOURCES ${CMAKE_CURRENT_SOURCE_DIR}/test_main.cpp)
 # --warn NoTests: a test whose name reached Catch mangled (it matches nothing) fails instead of
 # passing with nothing run; test_names_unsplit refuses the ';' that would mangle it.
+# Per-test timeout: a guard against hangs. The ASan build (tools/sanitize.sh) raises it: there
+# `rgbdvo tune` in test_tuner_cli took 403 s alone and over 600 s beside the other long tests.
+set(RGBDVO_TEST_TIMEOUT 600 CACHE STRING "ctest timeout of each Catch2 test case, seconds")
 # COST: ctest -j starts the tests of these executables first (the longest cases, above all under
 # ASan, where `rgbdvo tune` in test_tuner_cli takes ~400 s: started last, it ran alone while the
 # other job slot stood idle). Once ctest has timed a run, its own measurements take over.
@@ -32,7 +35,7 @@ foreach(src ${RGBDVO_TEST_SOURCES})
   if(name IN_LIST RGBDVO_LONG_TESTS)
     set(cost 100)
   endif()
-  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 600 COST ${cost})
+  catch_discover_tests(${name} TEST_PREFIX "${name}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT ${RGBDVO_TEST_TIMEOUT} COST ${cost})
   string(APPEND RGBDVO_TEST_EXES "$<TARGET_FILE:${name}>|")
 endforeach()
 add_test(NAME test_names_unsplit

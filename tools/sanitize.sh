@@ -23,7 +23,7 @@ export RGBDVO_DATA=${RGBDVO_DATA:-$here/../shared/data}
 # covers packaging.
 common=(-DCMAKE_CXX_COMPILER=clang++ -DCMAKE_BUILD_TYPE=None -DRGBDVO_BUILD_BENCH=OFF -DRGBDVO_INSTALL=OFF)
 configure_asan() {
-  cmake -S . -B build-asan "${common[@]}" -DRGBDVO_BUILD_FUZZERS=ON \
+  cmake -S . -B build-asan "${common[@]}" -DRGBDVO_BUILD_FUZZERS=ON -DRGBDVO_TEST_TIMEOUT=1500 \
     -DCMAKE_CXX_FLAGS="-O1 -g1 -fno-omit-frame-pointer -fsanitize=address,undefined,float-cast-overflow -fno-sanitize-recover=undefined,float-cast-overflow" \
     -DCMAKE_EXE_LINKER_FLAGS="-fsanitize=address,undefined" -DCMAKE_SHARED_LINKER_FLAGS="-fsanitize=address,undefined" >/dev/null
 }
