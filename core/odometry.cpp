@@ -140,18 +140,7 @@ FrameFeatures Odometry::detect(const Frame& f) {
   return selectForParams(*all);
 }
 
-const Frame* Odometry::pendingKeyframe() const {
-  return pending_ && !pending_->f.has_detection && !provided_ ? &pending_->frame : nullptr;
-}
-
 uint64_t Odometry::pendingKeyframeDue() const { return pending_ ? pending_->due_seq : 0; }
-
-void Odometry::provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all) {
-  if (pending_ && all && all->seq == pending_->f.seq) {
-    provided_ = std::move(all);
-    ++detections_;
-  }
-}
 
 FrameResult Odometry::processFeatures(FrameFeatures cur) { return processImpl(std::move(cur), 0.0, nullptr); }
 
@@ -278,13 +267,13 @@ std::vector<Eigen::Matrix3d> Odometry::covariances(const FrameFeatures& f) const
   return cov;
 }
 
-void Odometry::syncDepth(FrameFeatures& f) const {
+void Odometry::syncDepth(FrameFeatures& f, const Eigen::Isometry3d& velocity, int64_t dt_us) const {
   const double readout_us = cam_.rolling_shutter_ms * 1e3;
   const bool offset = params_.depth_sync && f.depth_utime != 0 && f.depth_utime != f.utime;
-  if ((!offset && readout_us <= 0) || velocity_dt_us_ <= 0) return;
-  // velocity_ maps a frame's points into the frame before it, so scaleMotion(velocity_, s) maps
+  if ((!offset && readout_us <= 0) || dt_us <= 0) return;
+  // velocity maps a frame's points into the frame before it, so scaleMotion(velocity, s) maps
   // coordinates of the camera s frame intervals later into the earlier camera's.
-  const double dt = static_cast<double>(velocity_dt_us_);
+  const double dt = static_cast<double>(dt_us);
   const double depth_lag = offset ? static_cast<double>(f.utime - f.depth_utime) : 0.0;
   if (!(std::abs(depth_lag) <= 2.0 * dt)) return;  // beyond two intervals: not a stream offset
   const bool have_depth = offset && !f.depth.empty() && f.depth.type() == CV_16UC1;
@@ -299,7 +288,7 @@ void Odometry::syncDepth(FrameFeatures& f) const {
     if (offset) {
       // Where the keypoint's surface was when the depth image was taken: the colour pixel moved by
       // the camera's motion over the offset (a shift; lens distortion barely changes it).
-      const Eigen::Isometry3d T_depth_row = scaleMotion(velocity_, (depth_lag + row_lag) / dt);
+      const Eigen::Isometry3d T_depth_row = scaleMotion(velocity, (depth_lag + row_lag) / dt);
       const Eigen::Vector3d q = T_depth_row * p;
       if (q.z() <= 0.05) continue;
       Eigen::Vector3d q_meas = q;
@@ -315,7 +304,7 @@ void Odometry::syncDepth(FrameFeatures& f) const {
       }
       p_row = T_depth_row.inverse() * q_meas;
     }
-    p = readout_us > 0 ? Eigen::Vector3d(scaleMotion(velocity_, row_lag / dt) * p_row) : p_row;
+    p = readout_us > 0 ? Eigen::Vector3d(scaleMotion(velocity, row_lag / dt) * p_row) : p_row;
   }
 }
 
@@ -479,10 +468,10 @@ FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const
   return out;
 }
 
-Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, int* anchors, FrameResult* r) const {
+Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, const MapRefs& map, int* anchors, StageTimesMs* times) const {
   const VoParams& p = params_;
   *anchors = 0;
-  if (p.map_keyframes <= 0 || map_.empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
+  if (p.map_keyframes <= 0 || map.empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
     return Eigen::Isometry3d::Identity();
   // Draws of their own, so that the frame's own stream does not depend on the map.
   std::mt19937_64 rng(frameSeed(p.seed ^ 0x6c6f63616c6d6170ULL, k.f.seq));
@@ -492,14 +481,15 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, int* anchors, FrameR
   // is sharp (millimetre covariances), and the tracked pose can lie outside its basin.
   Eigen::Isometry3d T_start = Eigen::Isometry3d::Identity();
   int best_inliers = 0;
-  for (const Reference& j : map_) {
+  for (const std::shared_ptr<const Reference>& jp : map) {
+    const Reference& j = *jp;
     const Eigen::Isometry3d prior = j.T_world.inverse() * k.T_world;
     auto t = Clock::now();
     const std::vector<Match> matches = matcher_ ? matcher_(j.f, k.f, p.max_hamming) : crossCheckMatch(j.f, k.f, p.max_hamming);
-    r->times.match += msSince(t);
+    times->match += msSince(t);
     const Estimate e = estimatePairs(j, k.f, matches, k.cov, &prior, rng);
-    r->times.ransac1 += e.msac_ms;
-    r->times.refine += e.refine_ms;
+    times->ransac1 += e.msac_ms;
+    times->refine += e.refine_ms;
     if (!e.ok || e.inliers < p.map_min_inliers) continue;
     // How far this keyframe would move k's camera centre from its tracked pose.
     const Eigen::Isometry3d moved = prior.inverse() * e.T_ref_cur;
@@ -529,7 +519,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, int* anchors, FrameR
   ro.min_pairs = p.map_min_inliers;
   auto t = Clock::now();
   const RefineResult rr = refineMahalanobis(src, dst, cs, cd, idx, T_start, ro);
-  r->times.refine += msSince(t);
+  times->refine += msSince(t);
   if (static_cast<int>(rr.inliers.size()) < p.map_min_inliers || !(rr.T.translation().norm() <= p.map_max_correction_m)) {
     *anchors = 0;
     return Eigen::Isometry3d::Identity();
@@ -537,19 +527,78 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, int* anchors, FrameR
   return rr.T;
 }
 
-void Odometry::adoptKeyframe(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred) {
+Odometry::MapRefs Odometry::mapWithKeyframe() const {
   const size_t cap = static_cast<size_t>(std::max(0, params_.map_keyframes));
-  if (kf_ && cap > 0 && kf_->f.has_detection && (map_.empty() || map_.back().f.seq != kf_->f.seq)) {
-    Reference old = std::move(*kf_);
+  MapRefs map = map_;
+  if (kf_ && cap > 0 && kf_->f.has_detection && (map.empty() || map.back()->f.seq != kf_->f.seq)) {
     // Matching needs descriptors, points and covariances only.
+    Reference old = *kf_;
     old.pyramid.clear();
     old.f.grey.release();
     old.f.depth.release();
-    map_.push_back(std::move(old));
+    map.push_back(std::make_shared<const Reference>(std::move(old)));
   }
-  while (map_.size() > cap) map_.pop_front();
+  while (map.size() > cap) map.pop_front();
+  return map;
+}
+
+struct Odometry::PreparedKeyframe {
+  uint64_t seq = 0;
+  int params_version = 0;
+  bool ok = false;        ///< enough keypoints with depth to serve as the keyframe
+  bool detected = false;  ///< AKAZE ran for it here
+  Reference k;            ///< selected, synchronised, with covariances; T_world the tracked pose
+  Eigen::Isometry3d T_tracked_anchored = Eigen::Isometry3d::Identity();
   int anchors = 0;
-  const Eigen::Isometry3d T_tracked_anchored = anchorToMap(k, &anchors, r);
+  StageTimesMs times;
+};
+
+std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(const Pending& pk) const {
+  auto out = std::make_shared<PreparedKeyframe>();
+  out->seq = pk.f.seq;
+  out->params_version = pk.params_version;
+  FrameFeatures f;
+  if (pk.f.has_detection) {
+    f = pk.f;
+  } else {
+    const std::shared_ptr<const FrameFeatures> all = detectFloor(pk.frame);
+    out->detected = true;
+    f = selectForParams(*all);
+    out->times.detect += all->detect_ms;
+    out->times.depth += all->depth_ms;
+  }
+  if (f.size() < params_.min_inliers) return out;
+  // Moved to its capture time with the motion of its own frame.
+  if (pk.velocity_dt_us > 0) syncDepth(f, pk.velocity, pk.velocity_dt_us);
+  out->k.f = std::move(f);
+  out->k.T_world = pk.T_world;
+  out->k.cov = covariances(out->k.f);
+  out->T_tracked_anchored = anchorToMap(out->k, pk.map, &out->anchors, &out->times);
+  out->ok = true;
+  return out;
+}
+
+Odometry::KeyframeJob Odometry::keyframeJob() const {
+  // A tuner's matcher (a cache shared with the caller) stays on this thread.
+  if (!pending_ || provided_ || matcher_) return {};
+  Pending pk = *pending_;
+  pk.pyramid.clear();
+  pk.params_version = params_version_;
+  // A worker with this odometry's camera and parameters and no state: the job touches nothing here.
+  auto worker = std::make_shared<const Odometry>(cam_, params_);
+  return [worker, pk = std::move(pk)]() { return worker->prepareKeyframe(pk); };
+}
+
+void Odometry::provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared) {
+  if (pending_ && prepared && prepared->seq == pending_->f.seq && prepared->params_version == params_version_ && !provided_) {
+    if (prepared->detected) ++detections_;
+    provided_ = std::move(prepared);
+  }
+}
+
+void Odometry::adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& T_tracked_anchored, int anchors,
+                             FrameResult* r, Eigen::Isometry3d* T_world_pred) {
+  map_ = std::move(map);
   r->map_anchors = anchors;
   if (anchors > 0) {
     // The recent state was estimated from the same tracked chain as k: it moves with k, by the
@@ -563,6 +612,13 @@ void Odometry::adoptKeyframe(Reference k, FrameResult* r, Eigen::Isometry3d* T_w
     if (T_world_pred) *T_world_pred = orthonormalised(D * *T_world_pred);
   }
   kf_ = std::move(k);
+}
+
+void Odometry::adoptKeyframeNow(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred) {
+  MapRefs map = mapWithKeyframe();
+  int anchors = 0;
+  const Eigen::Isometry3d T = anchorToMap(k, map, &anchors, &r->times);
+  adoptKeyframe(std::move(k), std::move(map), T, anchors, r, T_world_pred);
 }
 
 FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame) {
@@ -600,28 +656,23 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     // time with the motion of its own frame.
     Pending pk = std::move(*pending_);
     pending_.reset();
-    FrameFeatures f;
-    if (pk.f.has_detection) {
-      f = std::move(pk.f);
-    } else {
-      std::shared_ptr<const FrameFeatures> all = std::move(provided_);
-      if (!all || all->seq != pk.f.seq || pk.params_version != params_version_) all = detectFloor(pk.frame);
-      f = selectForParams(*all);
-      r.times.detect += all->detect_ms;
-      r.times.depth += all->depth_ms;
-    }
+    std::shared_ptr<const PreparedKeyframe> prep = std::move(provided_);
     provided_.reset();
-    if (f.size() >= p.min_inliers) {
-      if (pk.velocity_dt_us > 0) {
-        const Eigen::Isometry3d v_saved = velocity_;
-        const int64_t dt_saved = velocity_dt_us_;
-        velocity_ = pk.velocity;
-        velocity_dt_us_ = pk.velocity_dt_us;
-        syncDepth(f);
-        velocity_ = v_saved;
-        velocity_dt_us_ = dt_saved;
-      }
-      adoptKeyframe(makeReference(std::move(f), pk.T_world, {}, std::move(pk.pyramid)), &r, &T_world_pred);
+    std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
+    MapRefs map = pk.map;
+    if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
+      pk.params_version = params_version_;
+      prep = prepareKeyframe(pk);
+    }
+    r.times.detect += prep->times.detect;
+    r.times.depth += prep->times.depth;
+    r.times.match += prep->times.match;
+    r.times.ransac1 += prep->times.ransac1;
+    r.times.refine += prep->times.refine;
+    if (prep->ok) {
+      Reference k = prep->k;
+      k.pyramid = std::move(pyramid);
+      adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, &r, &T_world_pred);
       prev_ = kf_;
     }
   }
@@ -666,7 +717,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.times.detect += msSince(t);
     t = Clock::now();
     if (resync) tracked_raw = tracked.points;
-    if (have_velocity) syncDepth(tracked);
+    if (have_velocity) syncDepth(tracked, velocity_, velocity_dt_us_);
     r.times.depth += msSince(t);
     e = estimatePairs(*kf_, tracked, pairs, covariances(tracked), have_velocity ? &prior : nullptr, rng);
     from_flow = e.ok;
@@ -685,7 +736,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.n_with_depth = cur.size();
     if (have_velocity && resync) {
       raw_points = cur.points;
-      syncDepth(cur);
+      syncDepth(cur, velocity_, velocity_dt_us_);
       cur_synced = true;
     }
     cov_cur = covariances(cur);
@@ -729,7 +780,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
     if (++failed_streak_ > p.max_failed_streak && cur.has_detection && cur.size() >= p.min_inliers) {
       const bool synced = cur_synced;
-      adoptKeyframe(makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid)), &r, nullptr);
+      adoptKeyframeNow(makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid)), &r, nullptr);
       kf_->synced = synced;
       r.T_world_cur = kf_->T_world;
       pending_.reset();
@@ -743,9 +794,9 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     }
     return r;
   };
-  r.times.match = e.match_ms;
-  r.times.ransac1 = e.msac_ms;
-  r.times.refine = e.refine_ms;
+  r.times.match += e.match_ms;
+  r.times.ransac1 += e.msac_ms;
+  r.times.refine += e.refine_ms;
   r.n_matched = e.matched;
   r.n_loop1 = e.msac_inliers;
   r.n_loop2 = e.inliers;
@@ -755,30 +806,19 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   // a little: synchronise again and refine once more.
   const bool forward = r.utime > prev_utime_;
   auto syncWith = [&](const Eigen::Isometry3d& T_world_cur, FrameFeatures* f) {
-    const Eigen::Isometry3d v_saved = velocity_;
-    const int64_t dt_saved = velocity_dt_us_;
-    velocity_ = T_world_prev_.inverse() * T_world_cur;
-    velocity_dt_us_ = r.utime - prev_utime_;
-    syncDepth(*f);
-    velocity_ = v_saved;
-    velocity_dt_us_ = dt_saved;
+    syncDepth(*f, T_world_prev_.inverse() * T_world_cur, r.utime - prev_utime_);
   };
   if (forward && resync && !used->synced && used == &*kf_) {
     // A keyframe made before any motion was known: its points move to its colour time with the
     // first estimated motion (constant velocity over the step to this frame).
     Reference& k = *kf_;
-    const Eigen::Isometry3d v_saved = velocity_;
-    const int64_t dt_saved = velocity_dt_us_;
-    velocity_ = e.T_ref_cur;
-    velocity_dt_us_ = r.utime - k.f.utime;
-    if (velocity_dt_us_ > 0) {
-      syncDepth(k.f);
+    const int64_t dt_us = r.utime - k.f.utime;
+    if (dt_us > 0) {
+      syncDepth(k.f, e.T_ref_cur, dt_us);
       k.cov = covariances(k.f);
       k.synced = true;
       if (prev_ && prev_->f.seq == k.f.seq) prev_ = k;
     }
-    velocity_ = v_saved;
-    velocity_dt_us_ = dt_saved;
   }
   if (forward && resync) {
     FrameFeatures& est = from_flow ? tracked : cur;
@@ -827,6 +867,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     }
     pk.due_seq = r.seq + static_cast<uint64_t>(p.keyframe_delay);
     pk.params_version = params_version_;
+    pk.map = mapWithKeyframe();
     pending_ = std::move(pk);
     provided_.reset();
     r.is_keyframe = true;
@@ -850,7 +891,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     }
     Reference c = makeReference(std::move(cur), r.T_world_cur, cov_cur, std::move(cur_pyramid));
     if (new_kf) {
-      adoptKeyframe(c, &r, nullptr);
+      adoptKeyframeNow(c, &r, nullptr);
       c.T_world = kf_->T_world;
       r.T_world_cur = kf_->T_world;
       pending_.reset();  // a newer keyframe replaces the one waiting

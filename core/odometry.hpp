@@ -123,18 +123,24 @@ class Odometry {
   std::shared_ptr<const FrameFeatures> lastDetection() const { return last_detection_; }
   void reset();
 
-  /// Keyframe method with optical flow and keyframe_delay > 0: the frame chosen as the next
-  /// keyframe, waiting for its detection (nullptr when none is waiting or it was handed in).
-  /// A caller with a spare core may run extractFeatures(*pendingKeyframe(), camera(),
-  /// detectionParams()) on a copy meanwhile and hand the result to provideKeyframeDetection()
-  /// before the frame seq pendingKeyframeDue() is processed; otherwise that frame's process()
-  /// detects it. Either way the trajectory is the same.
-  const Frame* pendingKeyframe() const;
+  /// Keyframe method with optical flow and keyframe_delay > 0: a frame chosen as the next keyframe
+  /// is adopted keyframe_delay frames later (the frame seq pendingKeyframeDue()). Its adoption
+  /// (AKAZE on its images, depth synchronisation, and the local-map anchoring: matching against
+  /// the earlier keyframes and the joint refinement) depends only on that frame, its tracked pose
+  /// and the map as it was when the frame was chosen. keyframeJob() packs all of that into a
+  /// self-contained job (empty when nothing is waiting or it was handed in already). A caller with
+  /// a spare core may run it meanwhile and hand its result to provideKeyframe() before the due
+  /// frame is processed; otherwise that frame's process() runs the same job inline. Either way
+  /// the trajectory is the same, bit for bit.
+  struct PreparedKeyframe;
+  using KeyframeJob = std::function<std::shared_ptr<const PreparedKeyframe>()>;
+  KeyframeJob keyframeJob() const;
   uint64_t pendingKeyframeDue() const;
   /// The parameters a detection is made with (tau_a at detect_floor_tau when that is set).
   VoParams detectionParams() const;
-  /// Ignored unless it is the detection of the pending keyframe's frame.
-  void provideKeyframeDetection(std::shared_ptr<const FrameFeatures> all);
+  /// Ignored unless it is the result of the waiting keyframe's job under the current parameters
+  /// (a refused or late result costs only time: the due frame runs the job itself).
+  void provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared);
   /// AKAZE detections made by process() or handed in, since construction (precomputed features
   /// given to processFeatures are not counted).
   uint64_t detections() const { return detections_; }
@@ -151,18 +157,6 @@ class Odometry {
   /// The keypoints of a floor detection that pass tau_a.
   FrameFeatures selectForParams(const FrameFeatures& all) const;
 
-  /// A frame chosen as keyframe, adopted keyframe_delay frames later.
-  struct Pending {
-    FrameFeatures f;  ///< its detection, or only its images (then `frame` is kept to detect)
-    Frame frame;
-    Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
-    std::vector<cv::Mat> pyramid;
-    Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  ///< the motion into its frame, for depth sync
-    int64_t velocity_dt_us = 0;
-    uint64_t due_seq = 0;
-    int params_version = 0;
-  };
-
   /// Keyframe method: a reference's features with its pose and per-point covariances.
   struct Reference {
     FrameFeatures f;
@@ -173,6 +167,24 @@ class Odometry {
     /// a keyframe made before any motion was known (the first frame, a reset).
     bool synced = true;
   };
+  /// A local map: earlier keyframes (newest last), without images, shared and immutable.
+  using MapRefs = std::deque<std::shared_ptr<const Reference>>;
+
+  /// A frame chosen as keyframe, adopted keyframe_delay frames later.
+  struct Pending {
+    FrameFeatures f;  ///< its detection, or only its images (then `frame` is kept to detect)
+    Frame frame;
+    Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
+    std::vector<cv::Mat> pyramid;
+    Eigen::Isometry3d velocity = Eigen::Isometry3d::Identity();  ///< the motion into its frame, for depth sync
+    int64_t velocity_dt_us = 0;
+    uint64_t due_seq = 0;
+    int params_version = 0;
+    /// The local map the keyframe is adopted into: map_ and the keyframe it replaces, as they were
+    /// when it was chosen (so that its job can run anywhere meanwhile).
+    MapRefs map;
+  };
+
   struct Estimate {
     bool ok = false;
     std::string why;
@@ -194,17 +206,28 @@ class Odometry {
   FrameFeatures trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
                           std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid) const;
   std::vector<Eigen::Matrix3d> covariances(const FrameFeatures& f) const;
-  void syncDepth(FrameFeatures& f) const;
+  /// Moves f's points to its colour image's time (depth offset, rolling shutter) under the
+  /// constant velocity `velocity` over `dt_us` (T_prev_cur of one step).
+  void syncDepth(FrameFeatures& f, const Eigen::Isometry3d& velocity, int64_t dt_us) const;
   /// Refines `e` again on its inlier pairs with the current frame's points re-synchronised.
   void refineAgain(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur, Estimate* e) const;
   /// Local map: the pose of the new keyframe `k` in its tracked frame (T_tracked_anchored) that
-  /// fits it to the points of the earlier keyframes in map_ it matches (each verified by MSAC
+  /// fits it to the points of the earlier keyframes in `map` it matches (each verified by MSAC
   /// against k's tracked pose), refined jointly; identity when none anchors it. `anchors` gets
-  /// how many did.
-  Eigen::Isometry3d anchorToMap(const Reference& k, int* anchors, FrameResult* r) const;
-  /// Replaces the keyframe by `k`: the old one joins the local map, `k` is anchored to the map and
-  /// the state downstream of it (last pose, previous pose, prediction) moves with the correction.
-  void adoptKeyframe(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred);
+  /// how many did; stage times are added to `times`.
+  Eigen::Isometry3d anchorToMap(const Reference& k, const MapRefs& map, int* anchors, StageTimesMs* times) const;
+  /// map_ with the keyframe (when it has keypoints) appended, oldest dropped beyond map_keyframes.
+  MapRefs mapWithKeyframe() const;
+  /// A deferred keyframe's adoption work: detection (unless pk.f has it), depth sync, covariances
+  /// and anchoring to pk.map. Uses only cam_, params_ and matcher_.
+  std::shared_ptr<const PreparedKeyframe> prepareKeyframe(const Pending& pk) const;
+  /// Replaces the keyframe by `k`, anchored by T_tracked_anchored (when anchors > 0), and the map
+  /// by `map`; the state downstream of k (last pose, previous pose, prediction) moves with the
+  /// correction.
+  void adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& T_tracked_anchored, int anchors, FrameResult* r,
+                     Eigen::Isometry3d* T_world_pred);
+  /// adoptKeyframe with the anchoring done now, against mapWithKeyframe().
+  void adoptKeyframeNow(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred);
 
   CameraIntrinsics cam_;
   VoParams params_;
@@ -218,14 +241,14 @@ class Odometry {
 
   // Keyframe method state.
   std::optional<Reference> kf_;    ///< the keyframe
-  std::deque<Reference> map_;      ///< earlier keyframes (newest last), at most map_keyframes, without images
+  MapRefs map_;                    ///< earlier keyframes, at most map_keyframes
   std::optional<Reference> prev_;  ///< the last frame with a motion estimate (fallback reference)
   Eigen::Isometry3d velocity_ = Eigen::Isometry3d::Identity();  ///< T_prev_cur of the last tracked step
   int64_t velocity_dt_us_ = 0;     ///< its time span (0: no velocity yet)
   Eigen::Isometry3d T_world_prev_ = Eigen::Isometry3d::Identity();  ///< pose of the last frame with a motion estimate
   int64_t prev_utime_ = 0;         ///< its capture time
   std::optional<Pending> pending_;
-  std::shared_ptr<const FrameFeatures> provided_;  ///< handed-in detection of the pending keyframe
+  std::shared_ptr<const PreparedKeyframe> provided_;  ///< handed-in result of the pending keyframe's job
   mutable uint64_t detections_ = 0;
   int64_t last_utime_ = 0;
 };

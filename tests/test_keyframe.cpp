@@ -10,6 +10,7 @@
 #include "drivers/synth_source.hpp"
 #include "test_support.hpp"
 
+#include <future>
 #include <random>
 
 using namespace rgbdvo;
@@ -310,4 +311,39 @@ TEST_CASE("the local map anchors new keyframes to earlier ones: a return to the 
   // 0.58 mm); the trajectory as a whole is better with the map under both.
   CHECK(end_on < 0.002);
   CHECK(ate_on < ate_off);
+}
+
+TEST_CASE("a deferred keyframe's job run on another thread and handed in gives the inline trajectory bit for bit") {
+  const Rendered& s = textured90();
+  VoParams p;
+  REQUIRE(p.keyframe_delay > 0);
+  REQUIRE(p.map_keyframes > 0);
+  const int reparam_at = 40;  // new parameters (the same values) while a job may be out: its result is refused
+  Odometry inline_odo(s.cam, p), handed(s.cam, p);
+  std::future<std::shared_ptr<const Odometry::PreparedKeyframe>> job;
+  int jobs = 0, anchored = 0, keyframes = 0;
+  for (const Frame& f : s.frames) {
+    if (job.valid() && (handed.pendingKeyframeDue() <= f.seq || f.seq % 2 == 0)) handed.provideKeyframe(job.get());
+    if (static_cast<int>(f.seq) == reparam_at) {
+      inline_odo.setParams(p);
+      handed.setParams(p);
+    }
+    const FrameResult a = inline_odo.process(f);
+    const FrameResult b = handed.process(f);
+    if (!job.valid()) {
+      if (Odometry::KeyframeJob j = handed.keyframeJob()) {
+        job = std::async(std::launch::async, std::move(j));
+        ++jobs;
+      }
+    }
+    CHECK(a.status == b.status);
+    CHECK(a.is_keyframe == b.is_keyframe);
+    CHECK(a.map_anchors == b.map_anchors);
+    CHECK(a.T_world_cur.matrix() == b.T_world_cur.matrix());
+    anchored += b.map_anchors > 0;
+    keyframes += b.is_keyframe;
+  }
+  INFO(jobs << " jobs handed in, " << keyframes << " keyframes, " << anchored << " anchored");
+  CHECK(jobs >= 3);
+  CHECK(anchored >= 2);
 }

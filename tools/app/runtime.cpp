@@ -279,12 +279,10 @@ void Runtime::drainEvents() {
 
 void Runtime::startKeyframeDetection() {
   if (keyframe_detection_.valid()) return;
-  const Frame* pending = odometry_->pendingKeyframe();
-  if (!pending) return;
-  // Copies (the pixels are shared, never written): the odometry may change its parameters meanwhile.
-  keyframe_detection_ = std::async(std::launch::async, [f = *pending, cam = odometry_->camera(), p = odometry_->detectionParams()] {
-    return std::make_shared<const FrameFeatures>(extractFeatures(f, cam, p));
-  });
+  // Self-contained (copies, pixels shared and never written): the odometry may change meanwhile.
+  Odometry::KeyframeJob job = odometry_->keyframeJob();
+  if (!job) return;
+  keyframe_detection_ = std::async(std::launch::async, std::move(job));
 }
 
 double Runtime::collectKeyframeDetection(uint64_t next_seq) {
@@ -293,7 +291,7 @@ double Runtime::collectKeyframeDetection(uint64_t next_seq) {
   if (!due && keyframe_detection_.wait_for(std::chrono::seconds(0)) != std::future_status::ready) return -1;
   const auto t0 = Clock::now();
   try {
-    odometry_->provideKeyframeDetection(keyframe_detection_.get());
+    odometry_->provideKeyframe(keyframe_detection_.get());
   } catch (const std::exception&) {
     // The odometry detects the keyframe itself (and reports what is wrong with it).
   }

@@ -97,7 +97,7 @@ struct VoThreadTiming {
   double sinks_ms = 0;    ///< all sinks' onFrame
   double total_ms = 0;    ///< pop-to-done for the frame (excludes waiting for it)
   double latency_ms = 0;  ///< from the source's delivery (paced replay: the frame's due time) to the sinks done: pose published
-  double kf_wait_ms = -1; ///< waiting for the second core's keyframe detection before this frame (-1: none handed in)
+  double kf_wait_ms = -1; ///< waiting for the second core's keyframe job (detection, anchoring) before this frame (-1: none handed in)
 };
 
 /// What a run did.
@@ -184,7 +184,7 @@ class Runtime {
   std::shared_ptr<const VoParams> pending_;
   std::vector<TuningEvent> events_;
   RunCounters counters_;  // VO thread
-  std::future<std::shared_ptr<const FrameFeatures>> keyframe_detection_;  // VO thread
+  std::future<std::shared_ptr<const Odometry::PreparedKeyframe>> keyframe_detection_;  // VO thread: the waiting keyframe's job
   bool ran_ = false;
 };
 
