@@ -133,17 +133,20 @@ std::string knownParams() {
 
 VoParams paramsFromNode(const std::string& path, const YAML::Node& map, VoParams p) {
   if (!map.IsMap()) throw ConfigError(where(path, map) + ": expected a map of parameter: value");
+  // The method first: it sets the default of akaze_sublevels, which a key of the same map then
+  // overrides whatever the order.
+  for (const auto& kv : map) {
+    if (!kv.first.IsScalar() || kv.first.Scalar() != "method") continue;
+    VoMethod m;
+    if (!kv.second.IsScalar() || !parseMethod(kv.second.Scalar(), &m))
+      throw ConfigError(where(path, kv.second) + ": method: expected paper or keyframe");
+    selectMethod(&p, m);
+  }
   for (const auto& kv : map) {
     const std::string key = keyOf(path, kv.first);
     const ParamSpec* s = findParam(key);
     if (!s) throw ConfigError(where(path, kv.first) + ": unknown key " + shown(key) + " (known: " + knownParams() + ")");
-    if (key == "method") {
-      VoMethod m;
-      if (!kv.second.IsScalar() || !parseMethod(kv.second.Scalar(), &m))
-        throw ConfigError(where(path, kv.second) + ": method: expected paper or keyframe");
-      p.method = static_cast<int>(m);
-      continue;
-    }
+    if (key == "method") continue;
     // Integer fields take integers only, range-checked before conversion (no rounding of 4.6,
     // no truncation of 1.9, no 1e19 collapsing into another seed).
     std::visit(
@@ -260,7 +263,7 @@ VoParams resolveParams(const std::string& s, const VoParams& base) {
     // A named set fixes its method and that method's tuned values; the rest stays the base's.
     VoParams named = namedParams(s);
     VoParams p = base;
-    p.method = named.method;
+    selectMethod(&p, named.vo_method());
     for (const auto& n : tunableNames(named.vo_method())) setParam(p, *findParam(n), getParam(named, *findParam(n)));
     return p;
   }

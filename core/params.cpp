@@ -15,7 +15,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"gamma_o2", "ratio", 0.05, 0.99, &VoParams::gamma_o2, "RANSAC loop 2 required inliers / loop-1 survivors", false},
       {"tau_a", "", 1e-5, 0.01, &VoParams::tau_a, "AKAZE detector response threshold", true},
       {"akaze_octaves", "", 1, 8, &VoParams::akaze_octaves, "AKAZE scale-space octaves", false},
-      {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave", false},
+      {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave (keyframe default 2; the paper's method 4)", false},
       {"akaze_diffusivity", "", 0, 3, &VoParams::akaze_diffusivity, "AKAZE diffusivity: 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER", false},
       {"detect_floor_tau", "", 0.0, 0.01, &VoParams::detect_floor_tau, "detect at this lower AKAZE threshold and select by response (0 = off; the on-line tuner's cache)", false},
       {"min_depth_m", "m", 0.0, 10.0, &VoParams::min_depth_m, "nearer depth is invalid", false},
@@ -110,10 +110,15 @@ std::string validate(const VoParams& p) {
   return {};
 }
 
+void selectMethod(VoParams* p, VoMethod m) {
+  p->method = static_cast<int>(m);
+  if (m == VoMethod::kPaper && p->akaze_sublevels == VoParams{}.akaze_sublevels) p->akaze_sublevels = kPaperAkazeSublevels;
+}
+
 VoParams namedParams(const std::string& name) {
   VoParams p;  // defaults: the keyframe method, with the paper's manual values in its RANSAC fields
   if (name == "keyframe" || name == "default") return p;
-  p.method = static_cast<int>(VoMethod::kPaper);
+  selectMethod(&p, VoMethod::kPaper);
   if (name == "manual") return p;
   if (name == "op1") {
     p.d_e1_m = 0.059; p.gamma_o1 = 0.812; p.d_e2_m = 0.042; p.gamma_o2 = 0.836; p.tau_a = 0.0021;

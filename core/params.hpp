@@ -32,7 +32,10 @@ struct VoParams {
 
   // --- AKAZE ---
   int akaze_octaves = 4;          ///< scale-space octaves
-  int akaze_sublevels = 4;        ///< sublevels per octave
+  /// Sublevels per octave. The keyframe method's default is 2 (a scale space at about 0.55x the
+  /// cost, keyframes detected within a frame interval on the second core); the paper's method
+  /// uses 4, OpenCV's default (its named sets, and selectMethod() when this is left at 2).
+  int akaze_sublevels = 2;
   int akaze_diffusivity = 1;      ///< 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER (OpenCV enum)
   /// When > 0 and below tau_a: detect at this threshold and keep the keypoints whose response
   /// passes tau_a (same result up to AKAZE's non-maximum suppression). The full set is kept as
@@ -88,7 +91,7 @@ struct VoParams {
   /// this is checked against detecting and matching the frame at once (on the tracking path);
   /// between this and kf_min_inliers the tracked estimate stands and the frame becomes the next
   /// (deferred) keyframe. At kf_min_inliers or above it, every short track is checked.
-  int flow_min_inliers = 150;
+  int flow_min_inliers = 40;
   int flow_window_px = 21;        ///< Lucas-Kanade window side, pixels
   int flow_levels = 3;            ///< pyramid levels above the full image
   double flow_check_px = 0.5;     ///< drop tracks whose backward flow misses the keyframe pixel by more (0 = no check), pixels
@@ -96,7 +99,7 @@ struct VoParams {
   /// refined against all their points at once (0 = its predecessor's estimate only). Drift then
   /// grows per view left behind, not per keyframe.
   int map_keyframes = 10;
-  int map_min_inliers = 30;       ///< an earlier keyframe anchors the new one with at least this many refined inliers
+  int map_min_inliers = 50;       ///< an earlier keyframe anchors the new one with at least this many refined inliers
   /// An anchor (or the joint refinement) that moves the new keyframe further from its tracked
   /// pose than this is refused (a false match on repeated texture, not drift), metres.
   double map_max_correction_m = 0.05;
@@ -139,6 +142,12 @@ void setParam(VoParams& p, const ParamSpec& s, double v);
 /// Empty when every field is inside its bounds and the cross-field rules hold, otherwise one
 /// message naming the field, its value and the rule ("gamma_o1 = 1.3: must be in [0, 1]").
 std::string validate(const VoParams& p);
+
+/// The paper's AKAZE: OpenCV's default 4 sublevels per octave.
+constexpr int kPaperAkazeSublevels = 4;
+/// Sets the method. Switching to the paper's method also gives it the paper's AKAZE sublevels
+/// when akaze_sublevels is at the keyframe method's default (a value set otherwise is kept).
+void selectMethod(VoParams* p, VoMethod m);
 
 /// The paper's Table 2 sets: "manual", "op1" (tuned on fr1_desk), "op2" (tuned on fr1_room),
 /// all with method paper; "keyframe" (also "default"): the keyframe method's defaults.

@@ -122,7 +122,7 @@ TEST_CASE("A failed frame makes the odometry match against an older reference: l
   Sequence s = *loadPrefix(dir, 12);
   for (int i : {5, 6}) s.frames[i].depth.setTo(0);
   auto seq = std::make_shared<const Sequence>(std::move(s));
-  SequenceCache cache(seq, VoParams{}, kTauLo);
+  SequenceCache cache(seq, namedParams("manual"), kTauLo);
   VoParams p = namedParams("op2");
   const VoRun full = runFull(*seq, p, true), fast = cache.run(p, true);
   REQUIRE(full.frames.size() == fast.frames.size());
@@ -147,7 +147,7 @@ TEST_CASE("Objective: common random numbers, seed averaging, fallback and failur
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
   cv::setNumThreads(1);
   auto seq = loadPrefix(dir, 30);
-  auto cache = std::make_shared<const SequenceCache>(seq, VoParams{}, kTauLo);
+  auto cache = std::make_shared<const SequenceCache>(seq, namedParams("manual"), kTauLo);
   const VoParams p = namedParams("op2");
 
   SECTION("same parameters, same seeds: same fitness; the seed matters") {
@@ -191,7 +191,7 @@ TEST_CASE("Objective: common random numbers, seed averaging, fallback and failur
   SECTION("a run that cannot be scored gives +inf and says why, never throws") {
     Sequence shifted = *seq;
     for (auto& g : shifted.gt) g.t_s += 1000;  // no ground truth near any frame
-    auto c2 = std::make_shared<const SequenceCache>(std::make_shared<const Sequence>(std::move(shifted)), VoParams{}, kTauLo);
+    auto c2 = std::make_shared<const SequenceCache>(std::make_shared<const Sequence>(std::move(shifted)), namedParams("manual"), kTauLo);
     VoObjective obj({cache, c2}, ObjectiveOptions{});
     const ObjectiveResult r = obj.evaluate(p);
     CHECK(std::isinf(r.fitness));
@@ -210,7 +210,7 @@ TEST_CASE("A cache built from already extracted features (the on-line window) eq
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
   cv::setNumThreads(1);
   auto seq = loadPrefix(dir, 10);
-  SequenceCache from_frames(seq, VoParams{}, kTauLo);
+  SequenceCache from_frames(seq, namedParams("manual"), kTauLo);
   std::vector<std::optional<FrameFeatures>> feats;
   Sequence meta = *seq;
   for (int i = 0; i < from_frames.frames(); ++i) {
@@ -218,14 +218,14 @@ TEST_CASE("A cache built from already extracted features (the on-line window) eq
     meta.frames[i].rgb.release();  // the window keeps features, not images
     meta.frames[i].depth.release();
   }
-  SequenceCache from_feats(std::make_shared<const Sequence>(std::move(meta)), std::move(feats), VoParams{}, kTauLo);
+  SequenceCache from_feats(std::make_shared<const Sequence>(std::move(meta)), std::move(feats), namedParams("manual"), kTauLo);
   const VoParams p = namedParams("op1");
   const VoRun a = from_frames.run(p), b = from_feats.run(p);
   REQUIRE(a.est.size() == b.est.size());
   for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == b.est[i].T_world_cam.matrix());
   CHECK(from_feats.stats().tables == from_frames.stats().tables);
   std::vector<std::optional<FrameFeatures>> short_list(3);
-  CHECK_THROWS_AS(SequenceCache(seq, std::move(short_list), VoParams{}, kTauLo), std::invalid_argument);
+  CHECK_THROWS_AS(SequenceCache(seq, std::move(short_list), namedParams("manual"), kTauLo), std::invalid_argument);
 }
 
 TEST_CASE("The keyframe method is served by the cache: non-consecutive (keyframe, frame) tables built on demand, ATE as a full run's",

@@ -102,7 +102,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (a.has("method")) {
     VoMethod m;
     if (!parseMethod(a.get("method"), &m)) throw cli::UsageError("--method = '" + a.get("method") + "': expected keyframe or paper");
-    params.method = static_cast<int>(m);
+    selectMethod(&params, m);
   }
   SourceOptions so;
   if (a.has("seed")) {

@@ -32,7 +32,8 @@ struct WindowFrame {
   int64_t utime = 0;                               ///< capture time, microseconds
   std::shared_ptr<const FrameFeatures> detection;  ///< Odometry::lastDetection() of this frame
   /// AKAZE settings the detection was made with (the live parameters of that frame).
-  int akaze_octaves = 4, akaze_sublevels = 4, akaze_diffusivity = 1;
+  int akaze_octaves = VoParams{}.akaze_octaves, akaze_sublevels = VoParams{}.akaze_sublevels,
+      akaze_diffusivity = VoParams{}.akaze_diffusivity;
   std::shared_ptr<const Frame> frame;              ///< raw frame, or nullptr when not kept
   VoStatus status = VoStatus::kFirstFrame;         ///< the live VO's outcome
   int survivors = 0;                               ///< live n_loop2
