@@ -3,8 +3,7 @@
 #   demo  runs the main job on the embedded default (no camera, no download)
 #   test      runs the whole test suite
 #   sanitize  ASan+UBSan build + the test suite (less figure/timing tests) + short fuzz runs,
-#             TSan build + the threaded tests (tools/sanitize.sh, .ci/sanitize; by hand until it passes
-#             from a fresh clone, then CI's second stage)
+#             TSan build + the threaded tests (tools/sanitize.sh, .ci/sanitize: CI's second stage)
 #   fuzz      long fuzz runs: bash tools/dev.sh fuzz [SECONDS] [NAME...] (tools/fuzz.sh)
 #   build     only builds
 # Usage: bash tools/dev.sh demo|test|sanitize|fuzz|build

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# Sanitizer stage (tools/dev.sh sanitize and .ci/sanitize run it, by hand until it passes from a
-# fresh clone; then .ci/run calls .ci/sanitize after the test command):
+# Sanitizer stage (tools/dev.sh sanitize and .ci/sanitize run it; .ci/run calls .ci/sanitize
+# after the test command):
 #   asan   clang, -fsanitize=address,undefined,float-cast-overflow (UB is fatal), the libraries,
 #          every test and the fuzz harnesses (no benchmarks) in build-asan/; runs the ctest suite
 #          less the tests listed in asan() below (the Release stage runs them), then test_lcm 10
