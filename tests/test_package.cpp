@@ -385,3 +385,27 @@ TEST_CASE("rgbdvo eval --plot draws x/y/z [m] and roll/pitch/yaw [deg] against g
   }
   CHECK(rows == 21);
 }
+
+TEST_CASE("Selecting the paper's method gives it the paper's AKAZE unless a value is set, whatever the key order") {
+  const VoParams kf;
+  REQUIRE(kf.akaze_sublevels != kPaperAkazeSublevels);
+  CHECK(namedParams("manual").akaze_sublevels == kPaperAkazeSublevels);
+  CHECK(resolveParams("op2").akaze_sublevels == kPaperAkazeSublevels);
+  CHECK(resolveParams("keyframe").akaze_sublevels == kf.akaze_sublevels);
+  const fs::path d = test::tempDir("method_cfg");
+  writeFile(d / "paper.yaml", "method: paper\n");
+  writeFile(d / "paper3a.yaml", "method: paper\nakaze_sublevels: 3\n");
+  writeFile(d / "paper3b.yaml", "akaze_sublevels: 3\nmethod: paper\n");
+  writeFile(d / "paper2.yaml", "akaze_sublevels: 2\nmethod: paper\n");
+  CHECK(loadParamsFile((d / "paper.yaml").string()).akaze_sublevels == kPaperAkazeSublevels);
+  CHECK(loadParamsFile((d / "paper3a.yaml").string()).akaze_sublevels == 3);
+  CHECK(loadParamsFile((d / "paper3b.yaml").string()).akaze_sublevels == 3);
+  CHECK(loadParamsFile((d / "paper2.yaml").string()).akaze_sublevels == 2);  // set explicitly: kept
+  VoParams p;
+  selectMethod(&p, VoMethod::kPaper);
+  CHECK(p.akaze_sublevels == kPaperAkazeSublevels);
+  p.akaze_sublevels = 6;
+  selectMethod(&p, VoMethod::kPaper);
+  CHECK(p.akaze_sublevels == 6);
+  fs::remove_all(d);
+}

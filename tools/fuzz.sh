@@ -5,7 +5,8 @@
 # is committed) and grows in BUILD/fuzz_corpus/NAME.
 # Usage: bash tools/fuzz.sh [SECONDS] [NAME...]   (default 60 s each, every harness)
 # Env: RGBDVO_FUZZ_BUILD_DIR (default build-asan: the sanitizer build of tools/sanitize.sh),
-#      RGBDVO_DATA (default ../shared/data), RGBDVO_JOBS (build jobs, default 2).
+#      RGBDVO_DATA (default ../shared/data), RGBDVO_JOBS (build jobs, default 2),
+#      RGBDVO_FUZZ_ARGS (more libFuzzer flags, e.g. -max_len=4096).
 # Prints one line per harness with its executions; exits 1 when one finds a crash (the input is
 # left in BUILD/fuzz_artifacts/).
 set -euo pipefail
@@ -64,7 +65,8 @@ for name in "${names[@]}"; do
   seeds "$name" "$seed_dir"
   log="$build/fuzz_artifacts/$name.log"
   t0=$(date +%s)
-  if nice -n 10 "$build/bin/$name" -max_total_time="$secs" -print_final_stats=1 -timeout=10 -rss_limit_mb=2048 \
+  # shellcheck disable=SC2086  # RGBDVO_FUZZ_ARGS is a list of flags
+  if nice -n 10 "$build/bin/$name" -max_total_time="$secs" -print_final_stats=1 -timeout=10 -rss_limit_mb=2048 ${RGBDVO_FUZZ_ARGS:-} \
        -artifact_prefix="$build/fuzz_artifacts/$name-" "$corpus" "$seed_dir" > "$log" 2>&1; then
     result=clean
   else
