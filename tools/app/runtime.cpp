@@ -5,6 +5,7 @@
 #include <condition_variable>
 #include <csignal>
 #include <deque>
+#include <future>
 #include <optional>
 #include <cerrno>
 #include <unistd.h>
@@ -368,15 +369,37 @@ void Runtime::voLoop(RunSummary& s) {
   drainEvents();
 }
 
+void Runtime::warmUp() const {
+  // The process's first AKAZE call pays for OpenCV's thread pool and first-touch memory (48 ms
+  // against 25-30 ms for the next frames on the 2-core bench machine). Paid on a textured
+  // dummy frame before capture starts, it stays out of the first pose's latency. A local RNG:
+  // nothing the odometry draws from changes.
+  if (camera_.width <= 0 || camera_.height <= 0) return;
+  Frame f;
+  f.rgb = cv::Mat(camera_.height, camera_.width, CV_8UC3);
+  cv::RNG rng(0x5eed);
+  rng.fill(f.rgb, cv::RNG::UNIFORM, 0, 256);
+  f.depth = cv::Mat(camera_.height, camera_.width, CV_16UC1, cv::Scalar(std::min(65535.0, 1.5 * camera_.depth_scale)));
+  try {
+    (void)extractFeatures(f, camera_, odometry_->detectionParams());
+  } catch (const std::exception&) {
+    // Only a warm-up: the first real frame reports whatever is wrong.
+  }
+}
+
 RunSummary Runtime::run() {
   if (ran_) throw std::logic_error("Runtime::run called twice");
   ran_ = true;
   RunSummary s;
   const auto t0 = Clock::now();
   for (auto& sink : sinks_) sink->onStart(source_->describe(), camera_);
-  std::thread capture([this] { captureLoop(); });
+  // The VO thread warms the detector up before the capture thread starts delivering frames.
+  std::promise<void> warm;
+  std::future<void> warmed = warm.get_future();
   std::string sink_error;
   std::thread vo([&] {
+    warmUp();
+    warm.set_value();
     try {
       voLoop(s);
     } catch (const std::exception& e) {
@@ -387,6 +410,8 @@ RunSummary Runtime::run() {
     stop_.store(true);
     queue_->stop();
   });
+  warmed.wait();
+  std::thread capture([this] { captureLoop(); });
   vo.join();
   capture.join();
   if (!sink_error.empty() && !s.failed) {

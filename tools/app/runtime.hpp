@@ -164,6 +164,8 @@ class Runtime {
   void applyPending();
   /// Keyframe detection on a second thread: started when the odometry names a pending keyframe,
   /// handed back before the frame that is due to adopt it.
+  /// One AKAZE call on a dummy frame, before the first real one (see runtime.cpp).
+  void warmUp() const;
   void startKeyframeDetection();
   /// Hands a finished (or due) keyframe detection to the odometry; returns the ms waited for it,
   /// -1 when none was handed in.
