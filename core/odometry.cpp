@@ -854,7 +854,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   if (new_kf && from_flow && used == &*kf_ && pending_) new_kf = false;  // the keyframe waiting comes first
   if (new_kf && from_flow && p.keyframe_delay > 0 && (cur.has_detection || frame)) {
     // Deferred keyframe: tracking stays on the old keyframe for keyframe_delay more frames, and
-    // this frame's detection can run meanwhile, off the tracking path (pendingKeyframe()).
+    // this frame's detection can run meanwhile, off the tracking path (keyframeJob()).
     Pending pk;
     if (cur.has_detection && cur_synced) cur.points = raw_points;
     pk.f = std::move(cur);
