@@ -65,6 +65,7 @@ case "$mode" in
     ctest --test-dir "$build_dir" --output-on-failure --no-tests=error -j "$jobs" ;;
   sanitize)
     install_missing "${sanitize_pkgs[@]}"
+    build_dir=build-asan python_env
     RGBDVO_JOBS=$jobs bash tools/sanitize.sh all ;;
   fuzz)
     install_missing "${sanitize_pkgs[@]}"
