@@ -53,7 +53,9 @@ seeds() {  # NAME DIR: the seeds of one harness
   return 0
 }
 
-export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1}
+# ASan's quarantine of freed memory (256 MB by default) is most of a long run's RSS growth: one
+# input repeated 30 000 times reached 503 MB with it and stayed at 112 MB with 8 MB.
+export ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:abort_on_error=1:quarantine_size_mb=32}
 export UBSAN_OPTIONS=${UBSAN_OPTIONS:-halt_on_error=1:print_stacktrace=1}
 export LSAN_OPTIONS=suppressions=$here/tools/sanitize/lsan.supp:print_suppressions=0
 status=0

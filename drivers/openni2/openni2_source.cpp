@@ -129,35 +129,26 @@ std::string modeName(const openni::VideoMode& m) {
 std::mutex g_runtime_mu;
 int g_runtime_refs = 0;
 
-#if defined(__SANITIZE_ADDRESS__)
-#define RGBDVO_ASAN 1
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-#define RGBDVO_ASAN 1
-#endif
-#endif
-
 std::vector<std::string> driverFiles();
 
-// ASan builds only: the OpenNI2 drivers (libOniFile's player thread among them) leak at exit,
-// and libOpenNI2 unloads them before LeakSanitizer runs, so their frames show as <unknown
-// module> and a suppression by library name (tools/sanitize/lsan.supp) cannot match. Loading
-// each driver once more with RTLD_NODELETE keeps it mapped after OpenNI's dlclose, so the
-// reports name it. Release builds never do this.
-void keepDriversMappedForLeakReports() {
-#ifdef RGBDVO_ASAN
+// OpenNI::shutdown() unloads the drivers, but a driver's own thread (libOniFile's player thread
+// in particular) can still be finishing then: it would run in unmapped code (a rare SIGSEGV
+// after a playback closes, seen about once in a hundred test runs on a loaded machine). Loading
+// each driver once more with RTLD_NODELETE keeps it mapped until the process exits. It also
+// lets LeakSanitizer name the drivers' leaks at exit (tools/sanitize/lsan.supp) rather than
+// report them from an <unknown module>.
+void keepDriversMapped() {
   static bool done = false;
   if (done) return;
   done = true;
   for (const std::string& f : driverFiles()) ::dlopen(f.c_str(), RTLD_LAZY | RTLD_NODELETE);
-#endif
 }
 
 class OpenniRuntime {
  public:
   OpenniRuntime() {
     std::lock_guard<std::mutex> lock(g_runtime_mu);
-    if (g_runtime_refs == 0) keepDriversMappedForLeakReports();
+    if (g_runtime_refs == 0) keepDriversMapped();
     if (g_runtime_refs == 0 && openni::OpenNI::initialize() != openni::STATUS_OK) {
       const std::string lib = openni2LibraryPath();
       throw SourceError("openni2: OpenNI::initialize failed (" + oniReason() + "); libOpenNI2 is " +
