@@ -94,8 +94,9 @@ FrameResult Odometry::process(const Frame& f) {
     r.times.total = msSince(t0);
     return r;
   }
-  if (params_.vo_method() == VoMethod::kKeyframe && params_.track_flow && kf_) {
-    // Optical-flow frame: only the images; trackKeyframe detects if the frame needs keypoints.
+  if (params_.vo_method() == VoMethod::kKeyframe && params_.track_flow && (kf_ || params_.keyframe_delay > 0)) {
+    // Optical-flow frame (or the first, whose detection can be deferred): only the images;
+    // trackKeyframe detects if the frame needs keypoints.
     last_detection_.reset();
     FrameFeatures cur;
     cur.seq = f.seq;
@@ -468,9 +469,12 @@ FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const
   return out;
 }
 
-Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, const MapRefs& map, int* anchors, StageTimesMs* times) const {
+Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int* anchors,
+                                        std::vector<Reference::Link>* links, StageTimesMs* times) const {
   const VoParams& p = params_;
+  const MapRefs& map = *map_io;
   *anchors = 0;
+  links->clear();
   if (p.map_keyframes <= 0 || map.empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
     return Eigen::Isometry3d::Identity();
   // Draws of their own, so that the frame's own stream does not depend on the map.
@@ -498,6 +502,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, const MapRefs& map, 
     // camera (a left perturbation about a far world origin would couple rotation and translation).
     const Eigen::Isometry3d T_k_j = prior.inverse();
     const Eigen::Matrix3d R = T_k_j.linear();
+    links->push_back({j.f.seq, e.pairs});
     for (const auto& [pj, pk] : e.pairs) {
       src.push_back(k.f.points[pk]);
       dst.push_back(T_k_j * j.f.points[pj]);
@@ -522,9 +527,61 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, const MapRefs& map, 
   times->refine += msSince(t);
   if (static_cast<int>(rr.inliers.size()) < p.map_min_inliers || !(rr.T.translation().norm() <= p.map_max_correction_m)) {
     *anchors = 0;
+    links->clear();
     return Eigen::Isometry3d::Identity();
   }
-  return rr.T;
+  // The links keep the pairs the joint refinement kept (src was filled link by link, in order).
+  {
+    std::vector<char> kept(src.size(), 0);
+    for (int i : rr.inliers) kept[i] = 1;
+    size_t at = 0;
+    for (Reference::Link& l : *links) {
+      std::vector<std::pair<int, int>> in;
+      for (const auto& pr : l.pairs)
+        if (kept[at++]) in.push_back(pr);
+      l.pairs = std::move(in);
+    }
+  }
+  if (p.map_adjust_iterations <= 0 || map.size() < 2) return rr.T;
+
+  // Window adjustment: k and the map's keyframes over every link among them, the oldest held.
+  t = Clock::now();
+  const int n = static_cast<int>(map.size());
+  std::vector<Eigen::Isometry3d> T(n + 1);
+  std::vector<char> fixed(n + 1, 0);
+  fixed[0] = 1;
+  for (int i = 0; i < n; ++i) T[i] = map[i]->T_world;
+  T[n] = orthonormalised(k.T_world * rr.T);
+  auto nodeOf = [&](uint64_t seq) {
+    for (int i = 0; i < n; ++i)
+      if (map[i]->f.seq == seq) return i;
+    return -1;
+  };
+  std::vector<PoseLink> pl;
+  auto addLinks = [&](const Reference& v, int node) {
+    for (const Reference::Link& l : v.links) {
+      const int other = nodeOf(l.seq);
+      if (other < 0 || other == node || l.pairs.empty()) continue;
+      const Reference& o = *map[other];
+      pl.push_back({other, node, &o.f.points, &o.cov, &v.f.points, &v.cov, l.pairs});
+    }
+  };
+  for (int i = 0; i < n; ++i) addLinks(*map[i], i);
+  addLinks(k, n);
+  PoseAdjustOptions po;
+  po.iterations = p.map_adjust_iterations;
+  po.huber_sigma = RefineOptions{}.huber_sigma;
+  adjustPoses(&T, fixed, pl, po);
+  const Eigen::Isometry3d T_tracked_anchored = orthonormalised(k.T_world.inverse() * T[n]);
+  times->refine += msSince(t);
+  if (!T_tracked_anchored.matrix().allFinite() || !(T_tracked_anchored.translation().norm() <= p.map_max_correction_m))
+    return rr.T;
+  for (int i = 1; i < n; ++i) {
+    auto moved = std::make_shared<Reference>(*map[i]);
+    moved->T_world = orthonormalised(T[i]);
+    (*map_io)[i] = std::move(moved);
+  }
+  return T_tracked_anchored;
 }
 
 Odometry::MapRefs Odometry::mapWithKeyframe() const {
@@ -551,12 +608,14 @@ struct Odometry::PreparedKeyframe {
   Eigen::Isometry3d T_tracked_anchored = Eigen::Isometry3d::Identity();
   int anchors = 0;
   StageTimesMs times;
+  MapRefs map;  ///< the local map it is adopted into (its keyframes' poses adjusted with k's)
 };
 
 std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(const Pending& pk) const {
   auto out = std::make_shared<PreparedKeyframe>();
   out->seq = pk.f.seq;
   out->params_version = pk.params_version;
+  out->map = pk.map;
   FrameFeatures f;
   if (pk.f.has_detection) {
     f = pk.f;
@@ -573,7 +632,7 @@ std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(cons
   out->k.f = std::move(f);
   out->k.T_world = pk.T_world;
   out->k.cov = covariances(out->k.f);
-  out->T_tracked_anchored = anchorToMap(out->k, pk.map, &out->anchors, &out->times);
+  out->T_tracked_anchored = anchorToMap(out->k, &out->map, &out->anchors, &out->k.links, &out->times);
   out->ok = true;
   return out;
 }
@@ -617,7 +676,9 @@ void Odometry::adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& 
 void Odometry::adoptKeyframeNow(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred) {
   MapRefs map = mapWithKeyframe();
   int anchors = 0;
-  const Eigen::Isometry3d T = anchorToMap(k, map, &anchors, &r->times);
+  std::vector<Reference::Link> links;
+  const Eigen::Isometry3d T = anchorToMap(k, &map, &anchors, &links, &r->times);
+  k.links = std::move(links);
   adoptKeyframe(std::move(k), std::move(map), T, anchors, r, T_world_pred);
 }
 
@@ -646,12 +707,16 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
 
   auto makeReference = [&](FrameFeatures f, const Eigen::Isometry3d& T_world, std::vector<Eigen::Matrix3d> cov,
                            std::vector<cv::Mat> pyramid) {
-    Reference k{std::move(f), T_world, std::move(cov), std::move(pyramid)};
+    Reference k;
+    k.f = std::move(f);
+    k.T_world = T_world;
+    k.cov = std::move(cov);
+    k.pyramid = std::move(pyramid);
     if (k.cov.empty()) k.cov = covariances(k.f);
     return k;
   };
 
-  if (pending_ && kf_ && cur.seq >= pending_->due_seq) {
+  if (pending_ && cur.seq >= pending_->due_seq) {
     // The deferred keyframe is due: its detection (handed in, or made now), moved to its capture
     // time with the motion of its own frame.
     Pending pk = std::move(*pending_);
@@ -659,22 +724,50 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     std::shared_ptr<const PreparedKeyframe> prep = std::move(provided_);
     provided_.reset();
     std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
-    MapRefs map = pk.map;
     if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
       pk.params_version = params_version_;
       prep = prepareKeyframe(pk);
     }
+    MapRefs map = prep->map;
     r.times.detect += prep->times.detect;
     r.times.depth += prep->times.depth;
     r.times.match += prep->times.match;
     r.times.ransac1 += prep->times.ransac1;
     r.times.refine += prep->times.refine;
     if (prep->ok) {
+      const bool first = !kf_;
       Reference k = prep->k;
       k.pyramid = std::move(pyramid);
       adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, &r, &T_world_pred);
       prev_ = kf_;
+      if (first) {
+        // The first keyframe, as the inline branch below makes it.
+        kf_->synced = false;
+        prev_ = kf_;
+        T_world_prev_ = kf_->T_world;
+        prev_utime_ = kf_->f.utime;
+      }
     }
+  }
+
+  if (!kf_ && !pending_ && !cur.has_detection && frame && p.track_flow && p.keyframe_delay > 0 && !matcher_) {
+    // The first frame's pose is the initial pose whatever its keypoints, so it is published now;
+    // its detection, which makes it the first keyframe, becomes a job due at the next frame
+    // (keyframeJob()). A view without enough keypoints is found out then, and the next frame
+    // is tried the same way.
+    Pending pk;
+    pk.f = std::move(cur);
+    pk.frame = *frame;
+    pk.T_world = T_world_ref_;
+    pk.due_seq = r.seq + 1;
+    pk.params_version = params_version_;
+    pending_ = std::move(pk);
+    provided_.reset();
+    r.status = VoStatus::kFirstFrame;
+    r.ref_seq = r.seq;
+    r.is_keyframe = true;
+    r.T_world_cur = T_world_ref_;
+    return r;
   }
 
   if (!kf_) {

@@ -166,6 +166,13 @@ class Odometry {
     /// Its points were moved to the colour image's time (depth sync, rolling shutter); false for
     /// a keyframe made before any motion was known (the first frame, a reset).
     bool synced = true;
+    /// Local map: the inlier pairs that anchored it to earlier keyframes, for the window
+    /// adjustment: the keyframe's seq and (index there, index here).
+    struct Link {
+      uint64_t seq = 0;
+      std::vector<std::pair<int, int>> pairs;
+    };
+    std::vector<Link> links;
   };
   /// A local map: earlier keyframes (newest last), without images, shared and immutable.
   using MapRefs = std::deque<std::shared_ptr<const Reference>>;
@@ -214,8 +221,11 @@ class Odometry {
   /// Local map: the pose of the new keyframe `k` in its tracked frame (T_tracked_anchored) that
   /// fits it to the points of the earlier keyframes in `map` it matches (each verified by MSAC
   /// against k's tracked pose), refined jointly; identity when none anchors it. `anchors` gets
-  /// how many did; stage times are added to `times`.
-  Eigen::Isometry3d anchorToMap(const Reference& k, const MapRefs& map, int* anchors, StageTimesMs* times) const;
+  /// how many did, `links` their inlier pairs; stage times are added to `times`. With
+  /// map_adjust_iterations, the poses of the map's keyframes (all but the oldest) are then
+  /// adjusted together with k's over every link among them, and `map` gets the moved keyframes.
+  Eigen::Isometry3d anchorToMap(const Reference& k, MapRefs* map, int* anchors, std::vector<Reference::Link>* links,
+                                StageTimesMs* times) const;
   /// map_ with the keyframe (when it has keypoints) appended, oldest dropped beyond map_keyframes.
   MapRefs mapWithKeyframe() const;
   /// A deferred keyframe's adoption work: detection (unless pk.f has it), depth sync, covariances

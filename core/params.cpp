@@ -50,6 +50,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"map_keyframes", "", 0, 50, &VoParams::map_keyframes, "keyframe method: earlier keyframes a new keyframe is matched and refined against (0 = off)", false},
       {"map_min_inliers", "", 6, 5000, &VoParams::map_min_inliers, "keyframe method: refined inliers an earlier keyframe needs to anchor a new one", false},
       {"map_max_correction_m", "m", 0.0, 1.0, &VoParams::map_max_correction_m, "keyframe method: largest move of a new keyframe by its anchors", false},
+      {"map_adjust_iterations", "", 0, 50, &VoParams::map_adjust_iterations, "keyframe method: Gauss-Newton iterations adjusting the map's keyframe poses with each new keyframe (0 = off)", false},
   };
   return k;
 }

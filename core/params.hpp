@@ -103,6 +103,10 @@ struct VoParams {
   /// An anchor (or the joint refinement) that moves the new keyframe further from its tracked
   /// pose than this is refused (a false match on repeated texture, not drift), metres.
   double map_max_correction_m = 0.05;
+  /// Gauss-Newton iterations of the window adjustment: at each new keyframe, the poses of the
+  /// map's keyframes (all but the oldest) and the new one's, over every anchoring link among
+  /// them (0 = off: only the new keyframe moves).
+  int map_adjust_iterations = 0;
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

@@ -64,6 +64,29 @@ RefineResult refineMahalanobis(const std::vector<Eigen::Vector3d>& src, const st
                                const std::vector<Eigen::Matrix3d>& cov_src, const std::vector<Eigen::Matrix3d>& cov_dst,
                                const std::vector<int>& idx, const Eigen::Isometry3d& T0, const RefineOptions& opt);
 
+/// One view pair of a pose adjustment: points of view `a` matched to points of view `b`, each
+/// in its own camera frame with its covariance (the vectors outlive the call).
+struct PoseLink {
+  int a = 0, b = 0;
+  const std::vector<Eigen::Vector3d>* points_a = nullptr;
+  const std::vector<Eigen::Matrix3d>* cov_a = nullptr;
+  const std::vector<Eigen::Vector3d>* points_b = nullptr;
+  const std::vector<Eigen::Matrix3d>* cov_b = nullptr;
+  std::vector<std::pair<int, int>> pairs;  ///< (index in a, index in b)
+};
+
+struct PoseAdjustOptions {
+  int iterations = 5;
+  double huber_sigma = 2.0;  ///< Huber weight bound on the Mahalanobis error
+};
+
+/// Adjusts the world poses `T_world` of several views together: minimises, over every linked
+/// pair, huber(r^T (R_a C_a R_a^T + R_b C_b R_b^T)^-1 r) with r = T_a p_a - T_b p_b, by
+/// Gauss-Newton on SE(3) (right perturbation, the views flagged in `fixed` held). A group of
+/// views linked to no held view keeps its first view where it is (a view without links stays). Returns the RMS Mahalanobis error at the end (0 without pairs).
+double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<char>& fixed,
+                   const std::vector<PoseLink>& links, const PoseAdjustOptions& opt);
+
 /// T^s for a relative motion T (rotation angle and translation scaled by s): the constant-velocity
 /// extrapolation over s frame intervals.
 Eigen::Isometry3d scaleMotion(const Eigen::Isometry3d& T, double s);

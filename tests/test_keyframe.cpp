@@ -161,6 +161,60 @@ TEST_CASE("refineMahalanobis converges from a perturbed start and beats plain Ka
   CHECK(err_refined < 0.8 * err_kabsch);
 }
 
+TEST_CASE("adjustPoses recovers several views from their point pairs, and holds a group linked to no held view") {
+  std::mt19937_64 rng(3);
+  std::normal_distribution<double> nd(0, 1);
+  const int V = 4, N = 150;
+  std::vector<Eigen::Vector3d> world(N);
+  for (auto& w : world) w = Eigen::Vector3d(nd(rng), nd(rng), 3 + 0.5 * nd(rng));
+  std::vector<Eigen::Isometry3d> truth(V), T(V);
+  std::vector<std::vector<Eigen::Vector3d>> pts(V);
+  std::vector<std::vector<Eigen::Matrix3d>> cov(V);
+  for (int v = 0; v < V; ++v) {
+    truth[v] = Eigen::Isometry3d::Identity();
+    truth[v].linear() = Eigen::AngleAxisd(0.1 * v, Eigen::Vector3d(0.3, 1, 0.2).normalized()).toRotationMatrix();
+    truth[v].translation() = Eigen::Vector3d(0.1 * v, 0.05 * v, 0.02 * v);
+    for (const auto& w : world) {
+      pts[v].push_back(truth[v].inverse() * w);
+      cov[v].push_back(pointCovariance(pts[v].back(), 1.0, 525.0, 1.4e-3));
+    }
+    Eigen::Isometry3d d = Eigen::Isometry3d::Identity();
+    d.linear() = Eigen::AngleAxisd(0.02, Eigen::Vector3d(nd(rng), nd(rng), nd(rng)).normalized()).toRotationMatrix();
+    d.translation() = 0.02 * Eigen::Vector3d(nd(rng), nd(rng), nd(rng));
+    T[v] = v == 0 ? truth[v] : truth[v] * d;
+  }
+  auto link = [&](int a, int b) {
+    PoseLink l{a, b, &pts[a], &cov[a], &pts[b], &cov[b], {}};
+    for (int i = 0; i < N; ++i) l.pairs.push_back({i, i});
+    return l;
+  };
+  SECTION("every pair linked, view 0 held: all views back at the truth") {
+    std::vector<PoseLink> links;
+    for (int b = 1; b < V; ++b)
+      for (int a = 0; a < b; ++a) links.push_back(link(a, b));
+    std::vector<char> fixed(V, 0);
+    fixed[0] = 1;
+    PoseAdjustOptions o;
+    o.iterations = 5;
+    const double rms = adjustPoses(&T, fixed, links, o);
+    CHECK(rms < 1e-6);
+    for (int v = 0; v < V; ++v) CHECK((T[v].inverse() * truth[v]).translation().norm() < 1e-6);
+  }
+  SECTION("views 2 and 3 linked only to each other: the pair keeps view 2 and fits view 3 to it") {
+    const std::vector<Eigen::Isometry3d> start = T;
+    std::vector<PoseLink> links{link(0, 1), link(2, 3)};
+    std::vector<char> fixed(V, 0);
+    fixed[0] = 1;
+    PoseAdjustOptions o;
+    o.iterations = 5;
+    adjustPoses(&T, fixed, links, o);
+    CHECK((T[1].inverse() * truth[1]).translation().norm() < 1e-6);
+    CHECK(T[2].matrix() == start[2].matrix());
+    const Eigen::Isometry3d rel = T[2].inverse() * T[3], rel_true = truth[2].inverse() * truth[3];
+    CHECK((rel.inverse() * rel_true).translation().norm() < 1e-6);
+  }
+}
+
 TEST_CASE("scaleMotion extrapolates a relative motion") {
   const Eigen::Isometry3d T = motion(6, 0, {0.02, 0, 0.04});
   const Eigen::Isometry3d T2 = scaleMotion(T, 2.0);
@@ -346,4 +400,44 @@ TEST_CASE("a deferred keyframe's job run on another thread and handed in gives t
   INFO(jobs << " jobs handed in, " << keyframes << " keyframes, " << anchored << " anchored");
   CHECK(jobs >= 3);
   CHECK(anchored >= 2);
+}
+
+TEST_CASE("the first frame's pose is published before its detection, which becomes a job, and the trajectory is unchanged") {
+  const Rendered& s = textured90();
+  VoParams p;
+  REQUIRE(p.keyframe_delay > 0);
+  REQUIRE(p.track_flow);
+  // Deferred: frame 0 returns at once with the initial pose; its AKAZE is the pending job.
+  Odometry deferred(s.cam, p);
+  const FrameResult r0 = deferred.process(s.frames[0]);
+  CHECK(r0.status == VoStatus::kFirstFrame);
+  CHECK(r0.is_keyframe);
+  CHECK(r0.T_world_cur.isApprox(Eigen::Isometry3d::Identity()));
+  CHECK(deferred.lastDetection() == nullptr);
+  CHECK(deferred.pendingKeyframeDue() == s.frames[0].seq + 1);
+  Odometry::KeyframeJob job = deferred.keyframeJob();
+  REQUIRE(job);
+  deferred.provideKeyframe(job());
+  // Inline: frame 0 handed in with its detection, as the first keyframe was made before.
+  Odometry probe(s.cam, p);
+  probe.setParams([&] {
+    VoParams q = p;
+    q.keyframe_delay = 0;
+    return q;
+  }());
+  probe.process(s.frames[0]);
+  REQUIRE(probe.lastDetection() != nullptr);
+  const bool floor = p.detect_floor_tau > 0 && p.detect_floor_tau < p.tau_a;
+  FrameFeatures f0 = floor ? selectByResponse(*probe.lastDetection(), p.tau_a) : *probe.lastDetection();
+  Odometry inline_first(s.cam, p);
+  const FrameResult i0 = inline_first.processFeatures(f0);
+  CHECK(i0.status == VoStatus::kFirstFrame);
+  CHECK(inline_first.pendingKeyframeDue() == 0);
+  for (size_t i = 1; i < s.frames.size(); ++i) {
+    const FrameResult a = deferred.process(s.frames[i]);
+    const FrameResult b = inline_first.process(s.frames[i]);
+    INFO("frame " << i);
+    REQUIRE(a.status == b.status);
+    REQUIRE(a.T_world_cur.matrix() == b.T_world_cur.matrix());
+  }
 }
