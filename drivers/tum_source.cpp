@@ -10,6 +10,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <cctype>
 #include <cerrno>
 #include <cmath>
 #include <cstdlib>
@@ -187,6 +188,29 @@ std::vector<FramePair> associateLists(const fs::path& dir, std::string& how) {
   return out;
 }
 
+// The TUM sensor a folder's name names ("rgbd_dataset_freiburg1_xyz", "tum_fr1_rpy"): the
+// preset of its calibration, or "" when the name names none (or more than one).
+std::string tumSensorOf(const fs::path& dir) {
+  fs::path d = dir;
+  if (d.filename().empty()) d = d.parent_path();
+  std::string name = d.filename().string();
+  for (char& c : name) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  std::string found;
+  for (const char* stem : {"freiburg", "fr"}) {
+    for (size_t at = name.find(stem); at != std::string::npos; at = name.find(stem, at + 1)) {
+      const size_t digit = at + std::strlen(stem);
+      const bool starts = at == 0 || !std::isalnum(static_cast<unsigned char>(name[at - 1]));
+      const bool one_digit = digit < name.size() && name[digit] >= '1' && name[digit] <= '3' &&
+                             (digit + 1 == name.size() || !std::isalnum(static_cast<unsigned char>(name[digit + 1])));
+      if (!starts || !one_digit) continue;
+      const std::string preset = std::string("tum_fr") + name[digit];
+      if (!found.empty() && found != preset) return "";
+      found = preset;
+    }
+  }
+  return found;
+}
+
 CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, std::string& how) {
   if (!opt.camera_file.empty() && !opt.camera_preset.empty())
     throw SourceError("camera: both a preset ('" + opt.camera_preset + "') and a file ('" + opt.camera_file +
@@ -209,6 +233,16 @@ CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, std
     throw;
   } catch (const std::exception& e) {
     throw SourceError(e.what());
+  }
+  // A folder of one of TUM's sensors: its published pinhole (focal lengths and principal point).
+  // The distortion terms are left out: the images and the registered depth are used as they
+  // were recorded, not undistorted, and on both shared fr1 subsets the pinhole alone gave the
+  // lower ATE (README_tum.md).
+  if (const std::string sensor = tumSensorOf(dir); !sensor.empty()) {
+    CameraIntrinsics c = CameraIntrinsics::preset(sensor);
+    c.distortion.fill(0.0);
+    how = sensor + " pinhole (the folder's name)";
+    return c;
   }
   how = "ros_default";
   return CameraIntrinsics::preset("ros_default");

@@ -42,8 +42,10 @@ TEST_CASE("paper method: shared TUM frames give the recorded trajectories") {
   RGBDVO_REQUIRE_DATA(xyz, "tum_fr1_xyz");
   RGBDVO_REQUIRE_DATA(rpy, "tum_fr1_rpy");
   RGBDVO_REQUIRE_DATA(desk, "tum_fr1_desk_9f");
-  CHECK(maxDifference("tum:" + xyz, "--method paper --seed 1", "tum_fr1_xyz.manual.s1.txt") < 1e-8);
-  CHECK(maxDifference("tum:" + rpy, "--params manual --seed 1", "tum_fr1_rpy.manual.s1.txt") < 1e-8);
-  CHECK(maxDifference("tum:" + desk, "--method paper --seed 1", "tum_fr1_desk_9f.manual.s1.txt") < 1e-8);
-  CHECK(maxDifference("tum:" + xyz, "--params op2 --seed 3", "tum_fr1_xyz.op2.s3.txt") < 1e-8);
+  // Recorded when every TUM folder got the ROS default camera; a folder named for a TUM sensor
+  // now gets that sensor's pinhole, so the camera is given (the method is what is compared).
+  CHECK(maxDifference("tum:" + xyz, "--method paper --camera ros_default --seed 1", "tum_fr1_xyz.manual.s1.txt") < 1e-8);
+  CHECK(maxDifference("tum:" + rpy, "--params manual --camera ros_default --seed 1", "tum_fr1_rpy.manual.s1.txt") < 1e-8);
+  CHECK(maxDifference("tum:" + desk, "--method paper --camera ros_default --seed 1", "tum_fr1_desk_9f.manual.s1.txt") < 1e-8);
+  CHECK(maxDifference("tum:" + xyz, "--params op2 --camera ros_default --seed 3", "tum_fr1_xyz.op2.s3.txt") < 1e-8);
 }

@@ -208,6 +208,20 @@ TEST_CASE("TUM source camera: folder camera.yaml by default with options overrid
   CHECK(def.cx == 319.5);
   CHECK(def.depth_scale == 5000.0);
 
+  // A folder named for one of TUM's sensors gets that sensor's pinhole, without distortion terms.
+  const std::vector<std::pair<std::string, double>> named = {
+      {"rgbd_dataset_freiburg1_xyz", 517.3}, {"tum_fr2_desk", 520.9}, {"FR3-office", 535.4},
+      {"fr12_x", 525.0}, {"freiburg1_vs_freiburg2", 525.0}, {"afr1", 525.0}};
+  for (const auto& [tag, fx] : named) {
+    const fs::path nd = makeFolder(tag, {1.0}, {1.0});
+    fs::remove(nd / "camera.yaml");
+    auto s = makeTumSource(nd.string(), {});
+    INFO(tag << ": " << s->describe());
+    CHECK(s->camera().fx == Approx(fx));
+    CHECK_FALSE(s->camera().hasDistortion());
+    CHECK((s->describe().find("pinhole (the folder's name)") != std::string::npos) == (fx != 525.0));
+  }
+
   SourceOptions both = file;
   both.camera_preset = "tum_fr1";
   CHECK(openError(dir.string(), both).find("both a preset") != std::string::npos);
@@ -348,7 +362,8 @@ TEST_CASE("TUM source reads the real fr1_xyz folder: 144 associated 640x480 fram
   RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
   auto src = makeTumSource(dir, {});
   const CameraIntrinsics cam = src->camera();
-  CHECK(cam.fx == 525.0);
+  CHECK(cam.fx == Approx(517.3));  // the folder's name: TUM's fr1 pinhole
+  CHECK_FALSE(cam.hasDistortion());
   CHECK(cam.depth_scale == 5000.0);
   std::vector<std::string> names;
   std::vector<int64_t> utimes;
