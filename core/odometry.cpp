@@ -502,7 +502,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
     // camera (a left perturbation about a far world origin would couple rotation and translation).
     const Eigen::Isometry3d T_k_j = prior.inverse();
     const Eigen::Matrix3d R = T_k_j.linear();
-    links->push_back({j.f.seq, e.pairs});
+    if (p.map_adjust_iterations > 0) links->push_back({j.f.seq, e.pairs});  // only the window adjustment reads them
     for (const auto& [pj, pk] : e.pairs) {
       src.push_back(k.f.points[pk]);
       dst.push_back(T_k_j * j.f.points[pj]);
@@ -530,6 +530,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
     links->clear();
     return Eigen::Isometry3d::Identity();
   }
+  if (p.map_adjust_iterations <= 0) return rr.T;
   // The links keep the pairs the joint refinement kept (src was filled link by link, in order).
   {
     std::vector<char> kept(src.size(), 0);
@@ -542,7 +543,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
       l.pairs = std::move(in);
     }
   }
-  if (p.map_adjust_iterations <= 0 || map.size() < 2) return rr.T;
+  if (map.size() < 2) return rr.T;
 
   // Window adjustment: k and the map's keyframes over every link among them, the oldest held.
   t = Clock::now();
@@ -739,14 +740,13 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
       Reference k = prep->k;
       k.pyramid = std::move(pyramid);
       adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, &r, &T_world_pred);
-      prev_ = kf_;
       if (first) {
         // The first keyframe, as the inline branch below makes it.
         kf_->synced = false;
-        prev_ = kf_;
         T_world_prev_ = kf_->T_world;
         prev_utime_ = kf_->f.utime;
       }
+      prev_ = kf_;
     }
   }
 

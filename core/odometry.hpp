@@ -221,8 +221,8 @@ class Odometry {
   /// Local map: the pose of the new keyframe `k` in its tracked frame (T_tracked_anchored) that
   /// fits it to the points of the earlier keyframes in `map` it matches (each verified by MSAC
   /// against k's tracked pose), refined jointly; identity when none anchors it. `anchors` gets
-  /// how many did, `links` their inlier pairs; stage times are added to `times`. With
-  /// map_adjust_iterations, the poses of the map's keyframes (all but the oldest) are then
+  /// how many did; stage times are added to `times`. With map_adjust_iterations, `links` gets
+  /// their inlier pairs, and the poses of the map's keyframes (all but the oldest) are then
   /// adjusted together with k's over every link among them, and `map` gets the moved keyframes.
   Eigen::Isometry3d anchorToMap(const Reference& k, MapRefs* map, int* anchors, std::vector<Reference::Link>* links,
                                 StageTimesMs* times) const;

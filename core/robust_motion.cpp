@@ -107,6 +107,15 @@ MsacResult msacKabsch(const std::vector<Eigen::Vector3d>& src, const std::vector
 
 namespace {
 
+// The rigid motion of a Gauss-Newton step: rotation exp(omega), translation v.
+Eigen::Isometry3d stepMotion(const Eigen::Vector3d& omega, const Eigen::Vector3d& v) {
+  Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
+  const double angle = omega.norm();
+  if (angle > 1e-15) step.linear() = Eigen::AngleAxisd(angle, omega / angle).toRotationMatrix();
+  step.translation() = v;
+  return step;
+}
+
 // Gauss-Newton steps over `idx`; returns the RMS Mahalanobis error at the final estimate.
 double gaussNewton(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
                    const std::vector<Eigen::Matrix3d>& cs, const std::vector<Eigen::Matrix3d>& cd,
@@ -134,11 +143,8 @@ double gaussNewton(const std::vector<Eigen::Vector3d>& src, const std::vector<Ei
     const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
     if (!delta.allFinite()) break;
     const Eigen::Vector3d om = delta.head<3>();
-    Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
     const double angle = om.norm();
-    if (angle > 1e-15) step.linear() = Eigen::AngleAxisd(angle, om / angle).toRotationMatrix();
-    step.translation() = delta.tail<3>();
-    *T = step * *T;
+    *T = stepMotion(om, delta.tail<3>()) * *T;
     ++*done;
     if (angle < 1e-10 && delta.tail<3>().norm() < 1e-9) break;
   }
@@ -266,13 +272,9 @@ double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<ch
     double largest = 0;
     for (int i = 0; i < n; ++i) {
       if (var[i] < 0) continue;
-      const Eigen::Vector3d om = delta.segment<3>(6 * var[i]);
-      Eigen::Isometry3d step = Eigen::Isometry3d::Identity();
-      const double angle = om.norm();
-      if (angle > 1e-15) step.linear() = Eigen::AngleAxisd(angle, om / angle).toRotationMatrix();
-      step.translation() = delta.segment<3>(6 * var[i] + 3);
-      T[i] = T[i] * step;
-      largest = std::max({largest, angle, step.translation().norm()});
+      const Eigen::Vector3d om = delta.segment<3>(6 * var[i]), v = delta.segment<3>(6 * var[i] + 3);
+      T[i] = T[i] * stepMotion(om, v);
+      largest = std::max({largest, om.norm(), v.norm()});
     }
     if (largest < 1e-9) break;
   }
