@@ -341,6 +341,7 @@ RunConfig loadRunConfig(const std::string& path) {
         const std::string full = key + "." + k2;
         if (full == "runtime.queue_capacity") rc.queue_capacity = integer(1, 1000);
         else if (full == "runtime.realtime") rc.realtime = boolean();
+        else if (full == "runtime.keyframe_postpone") rc.keyframe_postpone = integer(0, 100);
         else if (full == "lcm.url") rc.lcm_url = text();
         else if (full == "lcm.pose_channel") rc.pose_channel = text();
         else if (full == "lcm.odometry_channel") rc.odometry_channel = text();

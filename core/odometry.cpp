@@ -610,7 +610,21 @@ struct Odometry::PreparedKeyframe {
   int anchors = 0;
   StageTimesMs times;
   MapRefs map;  ///< the local map it is adopted into (its keyframes' poses adjusted with k's)
+  /// What AKAZE found (before selection by tau_a) and the settings it ran with: when new
+  /// parameters arrive while the job runs and detect the same way, the due frame redoes only the
+  /// selection and the anchoring.
+  std::shared_ptr<const FrameFeatures> all;
+  VoParams detected_with;
 };
+
+namespace {
+/// Whether two parameter sets give the same extractFeatures() result on the same frame.
+bool sameDetection(const VoParams& a, const VoParams& b) {
+  return a.tau_a == b.tau_a && a.akaze_octaves == b.akaze_octaves && a.akaze_sublevels == b.akaze_sublevels &&
+         a.akaze_diffusivity == b.akaze_diffusivity && a.min_depth_m == b.min_depth_m && a.max_depth_m == b.max_depth_m &&
+         a.max_depth_step_m == b.max_depth_step_m;
+}
+}  // namespace
 
 std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(const Pending& pk) const {
   auto out = std::make_shared<PreparedKeyframe>();
@@ -621,11 +635,12 @@ std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(cons
   if (pk.f.has_detection) {
     f = pk.f;
   } else {
-    const std::shared_ptr<const FrameFeatures> all = detectFloor(pk.frame);
+    out->all = detectFloor(pk.frame);
+    out->detected_with = detectionParams();
     out->detected = true;
-    f = selectForParams(*all);
-    out->times.detect += all->detect_ms;
-    out->times.depth += all->depth_ms;
+    f = selectForParams(*out->all);
+    out->times.detect += out->all->detect_ms;
+    out->times.depth += out->all->depth_ms;
   }
   if (f.size() < params_.min_inliers) return out;
   // Moved to its capture time with the motion of its own frame.
@@ -650,10 +665,17 @@ Odometry::KeyframeJob Odometry::keyframeJob() const {
 }
 
 void Odometry::provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared) {
-  if (pending_ && prepared && prepared->seq == pending_->f.seq && prepared->params_version == params_version_ && !provided_) {
+  // A result made under earlier parameters is kept too: its detection may still serve.
+  if (pending_ && prepared && prepared->seq == pending_->f.seq && !provided_) {
     if (prepared->detected) ++detections_;
     provided_ = std::move(prepared);
   }
+}
+
+bool Odometry::postponeKeyframe() {
+  if (!pending_ || provided_ || matcher_ || !kf_) return false;  // the first keyframe is never late
+  ++pending_->due_seq;
+  return true;
 }
 
 void Odometry::adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& T_tracked_anchored, int anchors,
@@ -727,7 +749,16 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
     if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
       pk.params_version = params_version_;
-      prep = prepareKeyframe(pk);
+      if (prep && prep->seq == pk.f.seq && prep->all && sameDetection(prep->detected_with, detectionParams())) {
+        // Parameters changed while the job ran, not the detection: select and anchor again.
+        const double detect_ms = prep->times.detect, depth_ms = prep->times.depth;
+        pk.f = selectForParams(*prep->all);
+        prep = prepareKeyframe(pk);
+        r.times.detect += detect_ms;
+        r.times.depth += depth_ms;
+      } else {
+        prep = prepareKeyframe(pk);
+      }
     }
     MapRefs map = prep->map;
     r.times.detect += prep->times.detect;

@@ -138,9 +138,17 @@ class Odometry {
   uint64_t pendingKeyframeDue() const;
   /// The parameters a detection is made with (tau_a at detect_floor_tau when that is set).
   VoParams detectionParams() const;
-  /// Ignored unless it is the result of the waiting keyframe's job under the current parameters
-  /// (a refused or late result costs only time: the due frame runs the job itself).
+  /// Ignored unless it is the result of the waiting keyframe's job (a refused or late result
+  /// costs only time: the due frame runs the job itself). A result made under parameters that
+  /// have changed since serves only with its detection, when the new parameters detect the same
+  /// way; the due frame redoes the rest.
   void provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared);
+  /// Moves the waiting keyframe's due frame one frame later, so that the next frame is tracked
+  /// against the current keyframe while its job is still running (a live stream that must not
+  /// wait for the spare core). False, and nothing changes, when no job result is outstanding.
+  /// The trajectory then depends on when the job finishes: a caller that wants it reproducible
+  /// never postpones.
+  bool postponeKeyframe();
   /// AKAZE detections made by process() or handed in, since construction (precomputed features
   /// given to processFeatures are not counted).
   uint64_t detections() const { return detections_; }

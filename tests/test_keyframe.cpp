@@ -441,3 +441,78 @@ TEST_CASE("the first frame's pose is published before its detection, which becom
     REQUIRE(a.T_world_cur.matrix() == b.T_world_cur.matrix());
   }
 }
+
+TEST_CASE("a postponed keyframe is adopted later: the frames between are tracked against the old one") {
+  const Rendered& s = textured90();
+  VoParams p;
+  REQUIRE(p.keyframe_delay > 0);
+  Odometry odo(s.cam, p);
+  odo.process(s.frames[0]);
+  REQUIRE(odo.pendingKeyframeDue() == s.frames[1].seq);
+  CHECK_FALSE(odo.postponeKeyframe());  // the first keyframe is never late
+  Trajectory est;
+  est.push_back({s.frames[0].utime * 1e-6, odo.pose()});
+  int streak = 0, slipped_frames = 0, adopted_late = 0;
+  uint64_t last_ref = 0;
+  for (size_t i = 1; i < s.frames.size(); ++i) {
+    const uint64_t due = odo.pendingKeyframeDue();
+    const bool is_due = i > 1 && due != 0 && due <= s.frames[i].seq;
+    // Each waiting keyframe slips twice, as rgbdvo run does with keyframe_postpone 2 and a slow
+    // second core, and is adopted at the third frame.
+    const bool slip = is_due && streak < 2;
+    if (slip) {
+      REQUIRE(odo.postponeKeyframe());
+      CHECK(odo.pendingKeyframeDue() == due + 1);
+      ++streak;
+    } else if (is_due) {
+      adopted_late += streak == 2;
+      streak = 0;
+    }
+    const FrameResult r = odo.process(s.frames[i]);
+    INFO("frame " << i);
+    REQUIRE(r.status == VoStatus::kSuccess);
+    if (slip) {
+      CHECK(r.ref_seq == last_ref);  // still the keyframe in force, not the one waiting
+      ++slipped_frames;
+    }
+    last_ref = r.ref_seq;
+    est.push_back({s.frames[i].utime * 1e-6, r.T_world_cur});
+  }
+  INFO(slipped_frames << " frames tracked while a keyframe waited, " << adopted_late << " adopted two frames late");
+  CHECK(slipped_frames >= 4);
+  CHECK(adopted_late >= 2);
+  const double ate = computeAte(s.gt, est).rmse_m;
+  INFO("ATE " << ate);
+  CHECK(ate < 0.006);  // the bound of the unpostponed run in the first keyframe test
+}
+
+TEST_CASE("new parameters that detect the same way keep a keyframe job's detection, with the inline trajectory") {
+  const Rendered& s = textured90();
+  VoParams p;
+  p.detect_floor_tau = 0.0005;  // the on-line tuner's layout: detect at a floor, select by tau_a
+  VoParams q = p;
+  q.tau_a = 0.0015;  // the same detection, another selection
+  Odometry handed(s.cam, p), inline_odo(s.cam, p);
+  int switched_at = -1, jobs = 0;
+  for (const Frame& f : s.frames) {
+    const FrameResult a = handed.process(f);
+    const FrameResult b = inline_odo.process(f);
+    INFO("frame " << f.seq);
+    REQUIRE(a.status == b.status);
+    REQUIRE(a.T_world_cur.matrix() == b.T_world_cur.matrix());
+    if (Odometry::KeyframeJob j = handed.keyframeJob()) {
+      auto result = j();  // made under p
+      ++jobs;
+      if (switched_at < 0 && f.seq >= 20) {
+        handed.setParams(q);
+        inline_odo.setParams(q);
+        switched_at = static_cast<int>(f.seq);
+      }
+      handed.provideKeyframe(result);
+    }
+  }
+  INFO(jobs << " jobs; parameters changed at frame " << switched_at);
+  REQUIRE(switched_at >= 0);
+  // The job made under p served after the change: no second detection of that keyframe.
+  CHECK(handed.detections() == inline_odo.detections());
+}

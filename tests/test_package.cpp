@@ -101,6 +101,7 @@ TEST_CASE("config/rgbdvo.yaml states exactly RunConfig{}'s defaults, the ones rg
   CHECK(d.T_body_camera.isApprox(opticalToBody(), 1e-12));
   CHECK(y.queue_capacity == d.queue_capacity);
   CHECK(y.realtime == d.realtime);
+  CHECK(y.keyframe_postpone == d.keyframe_postpone);
   CHECK(y.lcm_url == d.lcm_url);
   CHECK(y.pose_channel == d.pose_channel);
   CHECK(y.odometry_channel == d.odometry_channel);
