@@ -108,6 +108,20 @@ void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, con
   }
 }
 
+bool sameDetection(const VoParams& a, const VoParams& b, std::string* why) {
+  auto differ = [&](const char* name, double x, double y) {
+    if (x == y) return false;
+    if (why) *why = std::string(name) + " = " + std::to_string(y) + " differs from " + std::to_string(x);
+    return true;
+  };
+  return !(differ("akaze_octaves", a.akaze_octaves, b.akaze_octaves) ||
+           differ("akaze_sublevels", a.akaze_sublevels, b.akaze_sublevels) ||
+           differ("akaze_diffusivity", a.akaze_diffusivity, b.akaze_diffusivity) ||
+           differ("akaze_decimate", a.akaze_decimate, b.akaze_decimate) ||
+           differ("min_depth_m", a.min_depth_m, b.min_depth_m) || differ("max_depth_m", a.max_depth_m, b.max_depth_m) ||
+           differ("max_depth_step_m", a.max_depth_step_m, b.max_depth_step_m));
+}
+
 FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p) {
   FrameFeatures out;
   out.seq = f.seq;
@@ -124,7 +138,20 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
                                  p.akaze_sublevels, static_cast<cv::KAZE::DiffusivityType>(p.akaze_diffusivity));
   std::vector<cv::KeyPoint> kps;
   cv::Mat desc;
-  akaze->detectAndCompute(gray, cv::noArray(), kps, desc);
+  if (p.akaze_decimate > 1) {
+    const int d = p.akaze_decimate;
+    cv::Mat small;
+    cv::resize(gray, small, cv::Size(gray.cols / d, gray.rows / d), 0, 0, cv::INTER_AREA);
+    akaze->detectAndCompute(small, cv::noArray(), kps, desc);
+    // Pixel centres: small pixel (x, y) covers full-resolution [d x, d x + d).
+    const float s = static_cast<float>(d), off = 0.5f * (s - 1.0f);
+    for (cv::KeyPoint& k : kps) {
+      k.pt = cv::Point2f(k.pt.x * s + off, k.pt.y * s + off);
+      k.size *= s;
+    }
+  } else {
+    akaze->detectAndCompute(gray, cv::noArray(), kps, desc);
+  }
   out.detect_ms = msSince(t0);
 
   t0 = Clock::now();

@@ -47,6 +47,11 @@ struct FrameFeatures {
 /// and back-projects them. Precondition: validateFrame(f) is empty.
 FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p);
 
+/// Whether extractFeatures() gives the same keypoints under a and b up to the threshold tau_a
+/// (which selectByResponse() handles): the AKAZE settings and the depth check agree. `why`, when
+/// given, gets the first parameter that differs ("name = b's value differs from a's").
+bool sameDetection(const VoParams& a, const VoParams& b, std::string* why = nullptr);
+
 /// Pixels (raw, distorted image coordinates) with valid depth under the same rule, back-projected:
 /// `keep` gets the indices into `px` that passed, `points` their camera-frame points.
 void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, const CameraIntrinsics& cam, const VoParams& p,

@@ -617,14 +617,6 @@ struct Odometry::PreparedKeyframe {
   VoParams detected_with;
 };
 
-namespace {
-/// Whether two parameter sets give the same extractFeatures() result on the same frame.
-bool sameDetection(const VoParams& a, const VoParams& b) {
-  return a.tau_a == b.tau_a && a.akaze_octaves == b.akaze_octaves && a.akaze_sublevels == b.akaze_sublevels &&
-         a.akaze_diffusivity == b.akaze_diffusivity && a.min_depth_m == b.min_depth_m && a.max_depth_m == b.max_depth_m &&
-         a.max_depth_step_m == b.max_depth_step_m;
-}
-}  // namespace
 
 std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(const Pending& pk) const {
   auto out = std::make_shared<PreparedKeyframe>();
@@ -749,7 +741,8 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
     if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
       pk.params_version = params_version_;
-      if (prep && prep->seq == pk.f.seq && prep->all && sameDetection(prep->detected_with, detectionParams())) {
+      if (prep && prep->seq == pk.f.seq && prep->all && prep->detected_with.tau_a == detectionParams().tau_a &&
+          sameDetection(prep->detected_with, detectionParams())) {
         // Parameters changed while the job ran, not the detection: select and anchor again.
         const double detect_ms = prep->times.detect, depth_ms = prep->times.depth;
         pk.f = selectForParams(*prep->all);

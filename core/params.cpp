@@ -17,6 +17,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"akaze_octaves", "", 1, 8, &VoParams::akaze_octaves, "AKAZE scale-space octaves", false},
       {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave (keyframe default 2; the paper's method 4)", false},
       {"akaze_diffusivity", "", 0, 3, &VoParams::akaze_diffusivity, "AKAZE diffusivity: 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER", false},
+      {"akaze_decimate", "", 1, 4, &VoParams::akaze_decimate, "AKAZE on the image shrunk by this factor, keypoints mapped back to full resolution (1 = full size)", false},
       {"detect_floor_tau", "", 0.0, 0.01, &VoParams::detect_floor_tau, "detect at this lower AKAZE threshold and select by response (0 = off; the on-line tuner's cache)", false},
       {"min_depth_m", "m", 0.0, 10.0, &VoParams::min_depth_m, "nearer depth is invalid", false},
       {"max_depth_m", "m", 0.1, 20.0, &VoParams::max_depth_m, "farther depth is invalid", false},

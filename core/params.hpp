@@ -37,6 +37,9 @@ struct VoParams {
   /// uses 4, OpenCV's default (its named sets, and selectMethod() when this is left at 2).
   int akaze_sublevels = 2;
   int akaze_diffusivity = 1;      ///< 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER (OpenCV enum)
+  /// AKAZE runs on the grey image shrunk by this factor (area average); keypoints come back in
+  /// full-resolution pixels, sizes scaled, depth looked up at full resolution. 1 = full size.
+  int akaze_decimate = 1;
   /// When > 0 and below tau_a: detect at this threshold and keep the keypoints whose response
   /// passes tau_a (same result up to AKAZE's non-maximum suppression). The full set is kept as
   /// Odometry::lastDetection() so an on-line tuner can try lower thresholds without detecting again.

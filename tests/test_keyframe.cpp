@@ -516,3 +516,38 @@ TEST_CASE("new parameters that detect the same way keep a keyframe job's detecti
   // The job made under p served after the change: no second detection of that keyframe.
   CHECK(handed.detections() == inline_odo.detections());
 }
+
+TEST_CASE("AKAZE on a decimated image gives keypoints in full-resolution pixels, near the full-size ones") {
+  const Rendered& s = textured90();
+  VoParams full;
+  VoParams half = full;
+  half.akaze_decimate = 2;
+  half.tau_a = 0.0007;  // a half-size image has fewer and weaker responses
+  std::string why;
+  CHECK_FALSE(sameDetection(full, half, &why));
+  CHECK(why.find("akaze_decimate") == 0);
+  int near = 0, total = 0;
+  for (int i : {0, 30, 60}) {
+    const Frame& f = s.frames[i];
+    const FrameFeatures a = extractFeatures(f, s.cam, full);
+    const FrameFeatures b = extractFeatures(f, s.cam, half);
+    REQUIRE(b.size() >= 50);
+    REQUIRE(b.grey.size() == f.rgb.size());  // flow still runs at full resolution
+    for (int k = 0; k < b.size(); ++k) {
+      const cv::KeyPoint& kp = b.keypoints[k];
+      CHECK(kp.pt.x >= 0);
+      CHECK(kp.pt.y >= 0);
+      CHECK(kp.pt.x < f.rgb.cols);
+      CHECK(kp.pt.y < f.rgb.rows);
+      // The point is the depth at that full-resolution pixel, back-projected.
+      const double z = f.depth.at<uint16_t>(cvRound(kp.pt.y), cvRound(kp.pt.x)) / s.cam.depth_scale;
+      CHECK(b.points[k].z() == Approx(z).epsilon(1e-9));
+      double best = 1e9;
+      for (const cv::KeyPoint& q : a.keypoints) best = std::min(best, static_cast<double>(std::hypot(q.pt.x - kp.pt.x, q.pt.y - kp.pt.y)));
+      near += best <= 2.0;
+      ++total;
+    }
+  }
+  INFO(near << " of " << total << " decimated keypoints within 2 px of a full-size one");
+  CHECK(near >= 0.5 * total);
+}

@@ -29,20 +29,6 @@ size_t featureBytes(const FrameFeatures& f) {
          f.descriptors.total() + f.detected_response.size() * sizeof(float);
 }
 
-// Parameters that change what detection and the depth check produce (all but tau_a, which the
-// cache handles by selection).
-bool sameDetection(const VoParams& a, const VoParams& b, std::string* why) {
-  auto differ = [&](const char* name, double x, double y) {
-    if (x == y) return false;
-    if (why) *why = std::string(name) + " = " + std::to_string(y) + " differs from the cache's " + std::to_string(x);
-    return true;
-  };
-  return !(differ("akaze_octaves", a.akaze_octaves, b.akaze_octaves) ||
-           differ("akaze_sublevels", a.akaze_sublevels, b.akaze_sublevels) ||
-           differ("akaze_diffusivity", a.akaze_diffusivity, b.akaze_diffusivity) ||
-           differ("min_depth_m", a.min_depth_m, b.min_depth_m) || differ("max_depth_m", a.max_depth_m, b.max_depth_m) ||
-           differ("max_depth_step_m", a.max_depth_step_m, b.max_depth_step_m));
-}
 
 void addPose(VoRun& out, const FrameResult& r) {
   if (r.status == VoStatus::kBadFrame) return;

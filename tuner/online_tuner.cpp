@@ -409,6 +409,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.akaze_octaves = in_force.akaze_octaves;
   wf.akaze_sublevels = in_force.akaze_sublevels;
   wf.akaze_diffusivity = in_force.akaze_diffusivity;
+  wf.akaze_decimate = in_force.akaze_decimate;
   if (opt_.knob != SecondKnob::kNone || !wf.detection) wf.frame = std::make_shared<const Frame>(frame);  // shares the pixels
   if (!wf.detection)  // an optical-flow frame: the tuning job detects it at the live floor
     wf.detect_tau = in_force.detect_floor_tau > 0 ? std::min(in_force.detect_floor_tau, in_force.tau_a) : in_force.tau_a;

@@ -33,7 +33,7 @@ struct WindowFrame {
   std::shared_ptr<const FrameFeatures> detection;  ///< Odometry::lastDetection() of this frame
   /// AKAZE settings the detection was made with (the live parameters of that frame).
   int akaze_octaves = VoParams{}.akaze_octaves, akaze_sublevels = VoParams{}.akaze_sublevels,
-      akaze_diffusivity = VoParams{}.akaze_diffusivity;
+      akaze_diffusivity = VoParams{}.akaze_diffusivity, akaze_decimate = VoParams{}.akaze_decimate;
   std::shared_ptr<const Frame> frame;              ///< raw frame, or nullptr when not kept
   VoStatus status = VoStatus::kFirstFrame;         ///< the live VO's outcome
   int survivors = 0;                               ///< live n_loop2

@@ -131,6 +131,7 @@ WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIn
     d.akaze_octaves = f.akaze_octaves;
     d.akaze_sublevels = f.akaze_sublevels;
     d.akaze_diffusivity = f.akaze_diffusivity;
+    d.akaze_decimate = f.akaze_decimate;
     const auto t0 = Clock::now();
     live_[i] = strongest(std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d)), opt_.max_keypoints);
     ++stats_.detections;
