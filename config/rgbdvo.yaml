@@ -4,7 +4,7 @@ source: synth:textured          # tum:DIR | synth:NAME | openni2: | openni2:URI 
 #camera: ros_default            # default: the source's own camera (a folder's camera.yaml, ROS default for TUM); a preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or a map:
 #camera: {preset: tum_fr1, depth_scale: 5000, rolling_shutter_ms: 15, distortion: [0, 0, 0, 0, 0]}  # rolling_shutter_ms: colour readout time (0 = global shutter)
 params: keyframe                # keyframe (the keyframe method) | manual | op1 | op2 (the paper's method) | a YAML file | a map of parameter: value
-#params: {akaze_sublevels: 4}   # the full scale space (the default 2 costs about 0.55x, at the same or better ATE on fr1: core/README_vo.md)
+#params: {akaze_sublevels: 2, tau_a: 0.002}   # the previous keyframe defaults (the default 1 sublevel at tau 0.00115 costs about 0.6x of them and is more accurate on fr1 and the renders: core/README_vo.md)
 T_body_camera:                  # camera-to-body extrinsic applied to the LCM poses (lcm/README.md)
   translation: [0, 0, 0]        # camera origin in the body frame (x forward, y left, z up), metres
   rpy_deg: [-90, 0, -90]        # R_body_camera = Rz(yaw) Ry(pitch) Rx(roll), or quaternion_wxyz: [w, x, y, z];

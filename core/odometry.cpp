@@ -967,7 +967,10 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   // Optical flow from an old keyframe follows its patches through the perspective change; a
   // keyframe age bound keeps that change small.
   const bool aged = from_flow && p.kf_max_age > 0 && !pending_ && r.seq >= kf_->f.seq + static_cast<uint64_t>(p.kf_max_age);
-  bool new_kf = used != &*kf_ || e.inliers < p.kf_min_inliers || aged;
+  int kf_bound = p.kf_min_inliers;
+  if (p.kf_min_fraction > 0)
+    kf_bound = std::min(kf_bound, static_cast<int>(std::ceil(p.kf_min_fraction * kf_->f.size())));
+  bool new_kf = used != &*kf_ || e.inliers < kf_bound || aged;
   if (new_kf && from_flow && used == &*kf_ && pending_) new_kf = false;  // the keyframe waiting comes first
   if (new_kf && from_flow && p.keyframe_delay > 0 && (cur.has_detection || frame)) {
     // Deferred keyframe: tracking stays on the old keyframe for keyframe_delay more frames, and

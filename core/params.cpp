@@ -13,9 +13,9 @@ const std::vector<ParamSpec>& paramTable() {
       {"gamma_o1", "ratio", 0.05, 0.99, &VoParams::gamma_o1, "RANSAC loop 1 required inliers / all matches", false},
       {"d_e2_m", "m", 0.001, 0.2, &VoParams::d_e2_m, "RANSAC loop 2 initial inlier distance", false},
       {"gamma_o2", "ratio", 0.05, 0.99, &VoParams::gamma_o2, "RANSAC loop 2 required inliers / loop-1 survivors", false},
-      {"tau_a", "", 1e-5, 0.01, &VoParams::tau_a, "AKAZE detector response threshold", true},
+      {"tau_a", "", 1e-5, 0.01, &VoParams::tau_a, "AKAZE detector response threshold (keyframe default 0.00115; the paper's method 0.002)", true},
       {"akaze_octaves", "", 1, 8, &VoParams::akaze_octaves, "AKAZE scale-space octaves", false},
-      {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave (keyframe default 2; the paper's method 4)", false},
+      {"akaze_sublevels", "", 1, 8, &VoParams::akaze_sublevels, "AKAZE sublevels per octave (keyframe default 1; the paper's method 4)", false},
       {"akaze_diffusivity", "", 0, 3, &VoParams::akaze_diffusivity, "AKAZE diffusivity: 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER", false},
       {"akaze_decimate", "", 1, 4, &VoParams::akaze_decimate, "AKAZE on the image shrunk by this factor, keypoints mapped back to full resolution (1 = full size)", false},
       {"detect_floor_tau", "", 0.0, 0.01, &VoParams::detect_floor_tau, "detect at this lower AKAZE threshold and select by response (0 = off; the on-line tuner's cache)", false},
@@ -31,6 +31,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"seed", "", 0, 1.8e19, &VoParams::seed, "RNG seed", false},
       {"method", "", 0, 1, &VoParams::method, "odometry: paper (0, the paper's frame-to-frame two-loop RANSAC) or keyframe (1)", false},
       {"kf_min_inliers", "", 6, 5000, &VoParams::kf_min_inliers, "keyframe method: fewer refined inliers make the frame the new keyframe", false},
+      {"kf_min_fraction", "ratio", 0.0, 1.0, &VoParams::kf_min_fraction, "keyframe method: the bound above is at most this fraction of the keyframe's keypoints with depth (0 = off)", false},
       {"msac_iterations", "", 1, 100000, &VoParams::msac_iterations, "keyframe method: most MSAC hypotheses per frame", false},
       {"msac_threshold", "sigma", 0.5, 20.0, &VoParams::msac_threshold, "keyframe method: MSAC inlier bound on the noise-normalised error", false},
       {"refine_iterations", "", 0, 100, &VoParams::refine_iterations, "keyframe method: Gauss-Newton iterations of the refinement (0 = Kabsch)", false},
@@ -114,7 +115,9 @@ std::string validate(const VoParams& p) {
 
 void selectMethod(VoParams* p, VoMethod m) {
   p->method = static_cast<int>(m);
-  if (m == VoMethod::kPaper && p->akaze_sublevels == VoParams{}.akaze_sublevels) p->akaze_sublevels = kPaperAkazeSublevels;
+  if (m != VoMethod::kPaper) return;
+  if (p->akaze_sublevels == VoParams{}.akaze_sublevels) p->akaze_sublevels = kPaperAkazeSublevels;
+  if (p->tau_a == VoParams{}.tau_a) p->tau_a = kPaperTauA;
 }
 
 VoParams namedParams(const std::string& name) {

@@ -28,14 +28,18 @@ struct VoParams {
   double gamma_o1 = 0.80;   ///< RANSAC loop 1 required inlier ratio (inliers / all pairs), 0..1
   double d_e2_m = 0.003;    ///< RANSAC loop 2 initial inlier distance, metres
   double gamma_o2 = 0.80;   ///< RANSAC loop 2 required inlier ratio (inliers / loop-1 survivors)
-  double tau_a = 0.002;     ///< AKAZE detector response threshold (OpenCV `threshold`)
+  /// AKAZE detector response threshold (OpenCV `threshold`). The keyframe method's default,
+  /// 0.00115, goes with its one sublevel per octave; the paper's method uses 0.002 (its named
+  /// sets, and selectMethod() when this is left at the keyframe default).
+  double tau_a = 0.00115;
 
   // --- AKAZE ---
   int akaze_octaves = 4;          ///< scale-space octaves
-  /// Sublevels per octave. The keyframe method's default is 2 (a scale space at about 0.55x the
-  /// cost, keyframes detected within a frame interval on the second core); the paper's method
-  /// uses 4, OpenCV's default (its named sets, and selectMethod() when this is left at 2).
-  int akaze_sublevels = 2;
+  /// Sublevels per octave. The keyframe method's default is 1 (with tau_a 0.00115: a scale space
+  /// at about a third of the paper's cost, and the keyframe's AKAZE within half a frame interval
+  /// on the second core); the paper's method uses 4, OpenCV's default (its named sets, and
+  /// selectMethod() when this is left at 1).
+  int akaze_sublevels = 1;
   int akaze_diffusivity = 1;      ///< 0 PM_G1, 1 PM_G2, 2 WEICKERT, 3 CHARBONNIER (OpenCV enum)
   /// AKAZE runs on the grey image shrunk by this factor (area average); keypoints come back in
   /// full-resolution pixels, sizes scaled, depth looked up at full resolution. 1 = full size.
@@ -62,6 +66,9 @@ struct VoParams {
 
   // --- keyframe method (method: keyframe) ---
   int kf_min_inliers = 150;       ///< a frame whose refined inliers fall below this becomes the new keyframe
+  /// When > 0, the bound is at most this fraction of the keyframe's own keypoints with depth: a
+  /// keyframe with few keypoints (motion blur) is kept while it tracks most of them.
+  double kf_min_fraction = 0;
   int msac_iterations = 300;      ///< at most this many 3-pair hypotheses (fewer when the adaptive bound is met)
   double msac_threshold = 5.0;    ///< MSAC inlier bound on the noise-normalised 3-D error, sigmas
   int refine_iterations = 10;     ///< Gauss-Newton iterations of the noise-weighted refinement (0 = Kabsch only)
@@ -150,10 +157,11 @@ void setParam(VoParams& p, const ParamSpec& s, double v);
 /// message naming the field, its value and the rule ("gamma_o1 = 1.3: must be in [0, 1]").
 std::string validate(const VoParams& p);
 
-/// The paper's AKAZE: OpenCV's default 4 sublevels per octave.
+/// The paper's AKAZE: OpenCV's default 4 sublevels per octave, threshold 0.002 (Table 2, manual).
 constexpr int kPaperAkazeSublevels = 4;
+constexpr double kPaperTauA = 0.002;
 /// Sets the method. Switching to the paper's method also gives it the paper's AKAZE sublevels
-/// when akaze_sublevels is at the keyframe method's default (a value set otherwise is kept).
+/// and threshold where they are at the keyframe method's defaults (a value set otherwise is kept).
 void selectMethod(VoParams* p, VoMethod m);
 
 /// The paper's Table 2 sets: "manual", "op1" (tuned on fr1_desk), "op2" (tuned on fr1_room),

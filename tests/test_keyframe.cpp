@@ -255,7 +255,15 @@ TEST_CASE("keyframe method recovers a rendered trajectory and switches keyframes
 TEST_CASE("keyframe method bridges a failed frame with the motion prior") {
   const Rendered& s = textured90();
   VoParams p;
-  const int bad = 40;
+  // A frame from 40 on at which no keyframe is adopted: an adoption's anchoring moves the last
+  // pose too, and "held" below means the previous pose exactly.
+  int bad = 40;
+  {
+    VoParams q = p;
+    q.motion_prior = 0;
+    const Run clean = runVo(s, q);
+    while (bad + 2 < static_cast<int>(s.frames.size()) && (clean.res[bad - 1].is_keyframe || clean.res[bad].map_anchors > 0)) ++bad;
+  }
   const Run run = runVo(s, p, bad);
   const FrameResult& r = run.res[bad];
   CHECK(r.status == VoStatus::kInsufficientFeatures);
@@ -271,6 +279,7 @@ TEST_CASE("keyframe method bridges a failed frame with the motion prior") {
   // Without the prior the pose is held.
   p.motion_prior = 0;
   const Run held_run = runVo(s, p, bad);
+  INFO("bad frame " << bad);
   CHECK(transErr(held_run.est[bad].T_world_cam, held_run.est[bad - 1].T_world_cam) < 1e-12);
   // Tracking resumes after the failed frame.
   CHECK(run.res[bad + 1].status == VoStatus::kSuccess);

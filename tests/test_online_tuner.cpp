@@ -14,6 +14,7 @@
 #include "tuner/window_evaluator.hpp"
 #include "test_support.hpp"
 
+#include <sstream>
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
@@ -305,13 +306,16 @@ TEST_CASE("A job seeds particle 0 with the off-line best, then the bests of earl
   CHECK(jobs[0].initial_swarm[1].tau_a == Approx(b.tau_a).epsilon(1e-9));
   CHECK(jobs[0].initial_swarm[2].tau_a == Approx(a.tau_a).epsilon(1e-9));
   CHECK(jobs[0].seeds_reused == 1);  // the off-line best is in force: scored once, reused
-  // Job 2: job 1's best comes right after particle 0, then b, then a.
-  CHECK(jobs[1].initial_swarm[1].tau_a == Approx(jobs[0].theta_new.tau_a).epsilon(1e-9));
-  CHECK(jobs[1].initial_swarm[2].tau_a == Approx(b.tau_a).epsilon(1e-9));
-  CHECK(jobs[1].initial_swarm[3].tau_a == Approx(a.tau_a).epsilon(1e-9));
+  // Job 2: job 1's best comes right after particle 0, then b, then a (a seed equal to one
+  // before it is not repeated: job 1 may have found b itself).
+  std::vector<double> expect{jobs[0].theta_new.tau_a};
+  for (double t : {b.tau_a, a.tau_a})
+    if (std::none_of(expect.begin(), expect.end(), [&](double e) { return std::abs(e - t) <= 1e-9 * t; })) expect.push_back(t);
+  INFO("job 1's best tau_a " << jobs[0].theta_new.tau_a);
+  for (size_t k = 0; k < expect.size(); ++k) CHECK(jobs[1].initial_swarm[k + 1].tau_a == Approx(expect[k]).epsilon(1e-9));
   CHECK(jobs[1].seeds_reused == 1);  // job 1's best is in force now: not evaluated again
   // The random particles are inside the box and differ from the seeds.
-  for (size_t k = 4; k < jobs[1].initial_swarm.size(); ++k) {
+  for (size_t k = 1 + expect.size(); k < jobs[1].initial_swarm.size(); ++k) {
     const double t = jobs[1].initial_swarm[k].tau_a;
     CHECK(t >= L.opt.tau_lo * (1 - 1e-9));
     CHECK(t <= L.opt.tau_hi * (1 + 1e-9));
