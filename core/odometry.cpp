@@ -617,7 +617,6 @@ struct Odometry::PreparedKeyframe {
   VoParams detected_with;
 };
 
-
 std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(const Pending& pk) const {
   auto out = std::make_shared<PreparedKeyframe>();
   out->seq = pk.f.seq;
