@@ -636,8 +636,17 @@ int tuneCommand(const std::vector<std::string>& argv) {
         sum << " " << entryName(s.entries[q]) << (s.entries[q].holdout ? " (holdout)" : "") << "\n";
         for (size_t k = 0; k < rq.sets.size(); ++k) {
           std::vector<double> v;
-          for (size_t sd = 0; sd < rq.seeds.size(); ++sd) v.push_back(t[rq.index(k, q, sd)].value);
-          sum << "   " << spreadLine(names[k], spreadOf(v)) << "\n";
+          std::string error;
+          for (size_t sd = 0; sd < rq.seeds.size(); ++sd) {
+            const RunScore& run = t[rq.index(k, q, sd)];
+            v.push_back(run.value);
+            if (error.empty() && !std::isfinite(run.value)) error = run.error.empty() ? "not run" : run.error;
+          }
+          const Spread sp = spreadOf(v);
+          // A set no run of which could be scored says why rather than printing zeros (the
+          // paper's sets detect with other AKAZE settings than a keyframe-method cache holds).
+          if (sp.n == 0) sum << "   " << std::left << std::setw(8) << names[k] << std::right << "  not scored: " << error << "\n";
+          else sum << "   " << spreadLine(names[k], sp) << "\n";
         }
       }
       // The normalised aggregate of each set, over search and holdout sequences, with the base
@@ -656,6 +665,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
           for (int q : group) v.push_back(seedMean(rq, t, k, q).value);
           bool ok = true;
           for (double b : bl) ok = ok && std::isfinite(b) && b > 0;
+          for (double x : v) ok = ok && std::isfinite(x);
           sum << "  " << names[k] << " " << (ok ? fmt(aggregate(Aggregate::kNorm, v, w, bl), 4) : std::string("n/a"));
         }
         sum << "\n";
