@@ -221,7 +221,7 @@ Eigen::Isometry3d extrinsicFromNode(const std::string& path, const YAML::Node& m
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
   bool have_rotation = false;
   for (const auto& kv : m) {
-    const std::string k = kv.first.as<std::string>();
+    const std::string k = keyOf(path, kv.first);
     if (k == "translation") {
       const auto t = vec(kv.second, k, 3);
       T.translation() = Eigen::Vector3d(t[0], t[1], t[2]);
