@@ -360,6 +360,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "online_tuner.knob") rc.online_knob = text();
         else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
         else if (full == "online_tuner.apply_early") rc.online_apply_early = boolean();
+        else if (full == "online_tuner.passed_frames") rc.online_passed_frames = integer(0, 1000);
         else if (full == "online_tuner.cpu") rc.online_cpu = text();
         else if (full == "online_tuner.fitness") rc.online_fitness = text();
         else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);

@@ -71,6 +71,7 @@ struct RunConfig {
   double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
   int online_nice = 19;                ///< niceness of the tuner threads (Linux; 0 = unchanged)
   bool online_apply_early = true;      ///< hand the first improving best to the VO at once, then refine
+  int online_passed_frames = 5;        ///< a job whose shortage passes (this many rich frames in a row) applies nothing; 0 = never
   /// Pin the tuner's threads: "auto" = the last CPU when opencv_threads is 1 and there are >= 2
   /// CPUs (the VO then keeps the others), "none", or a CPU number.
   std::string online_cpu = "auto";

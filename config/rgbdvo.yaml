@@ -27,6 +27,8 @@ online_tuner:
   window: 10                    # recent frames a job evaluates on
   budget_ms: 1000               # a job's time budget; the best found by then is applied
   apply_early: true             # hand the first improving best to the VO at once, then refine it
+  passed_frames: 5              # a job ends, applying nothing, once this many frames in a row since its
+                                # trigger kept trigger_survivors (the shortage passed); 0 = never
   cooldown_s: 2.0               # no new job until this long after the last one ended
   threads: 1                    # tuner workers (on a 2-core robot the VO keeps one core)
   particles: 12

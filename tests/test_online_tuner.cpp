@@ -14,7 +14,6 @@
 #include "tuner/window_evaluator.hpp"
 #include "test_support.hpp"
 
-#include <sstream>
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
@@ -105,7 +104,7 @@ class StreamSource : public FrameSource {
 };
 
 VoParams testParams() {
-  VoParams p;  // the keyframe method, tau_a 0.002
+  VoParams p;  // the keyframe method at its default tau_a
   p.min_depth_m = 0.3;
   // Detection on every frame: these tests follow the live detections into the window. The
   // optical-flow path (frames the live VO did not detect) has its own test at the end.
@@ -485,6 +484,71 @@ TEST_CASE("Shutdown during a job publishes ABORTED and applies nothing", "[onlin
   const uint64_t launched = c.launched;
   L.step(20);
   CHECK(L.tuner->counters().launched == launched);
+}
+
+TEST_CASE("A job whose shortage passes on its own before it applies ends without applying anything", "[online]") {
+  // Frames 0..5 are low-texture (a job triggers there), the rest rich. The job is held until
+  // the VO has tracked enough rich frames in a row; with passed_frames 0 the same job applies.
+  for (const int passed_frames : {5, 0}) {
+    DYNAMIC_SECTION("passed_frames " << passed_frames) {
+      DirectLoop L;
+      L.stream.dark_from = 0;
+      L.stream.dark_to = 6;
+      L.opt.passed_frames = passed_frames;
+      L.opt.restore = false;
+      L.opt.particles = 6;
+      L.opt.iterations = 3;
+      L.opt.stall_iterations = 0;
+      std::atomic<bool> release{false};
+      L.opt.job_probe = [&](int64_t) {
+        for (int k = 0; k < 3000 && !release.load(); ++k) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      };
+      L.start();
+      int i = 0;
+      for (; i < L.stream.dark_to && L.tuner->counters().launched < 1; ++i) L.step(i);
+      REQUIRE(L.tuner->counters().launched == 1);
+      int rich_run = 0;
+      for (; i < 30 && rich_run < 7; ++i)
+        rich_run = L.step(i).survivors() >= L.opt.trigger_survivors ? rich_run + 1 : 0;
+      REQUIRE(rich_run >= 7);
+      release = true;
+      L.waitIdle();
+      L.step(i);
+      const auto jobs = L.tuner->jobs();
+      REQUIRE(jobs.size() >= 1);
+      const JobRecord& j = jobs[0];
+      INFO(j.message);
+      if (passed_frames > 0) {
+        CHECK(j.passed);
+        CHECK(!j.applied);
+        CHECK(j.message.find("the shortage passed") != std::string::npos);
+        CHECK(L.handed_at_events.empty());
+        CHECK(L.tuner->counters().passed == 1);
+        CHECK(L.vo->params().tau_a == L.offline.tau_a);
+        for (const auto& e : L.log.copy())
+          if (e.job_id == 1 && e.kind == TuningEvent::Kind::kFinished) CHECK(e.theta_new == e.theta_old);
+      } else {
+        CHECK(!j.passed);
+        CHECK(j.applied);
+        CHECK(L.vo->params().tau_a < L.offline.tau_a);
+      }
+    }
+  }
+}
+
+TEST_CASE("The run configuration's on-line defaults are the tuner's own", "[online]") {
+  const OnlineTunerOptions d, c = onlineOptions(RunConfig{});
+  CHECK(c.trigger_survivors == d.trigger_survivors);
+  CHECK(c.window == d.window);
+  CHECK(c.budget_ms == d.budget_ms);
+  CHECK(c.cooldown_s == d.cooldown_s);
+  CHECK(c.particles == d.particles);
+  CHECK(c.iterations == d.iterations);
+  CHECK(c.tau_lo == d.tau_lo);
+  CHECK(c.tau_hi == d.tau_hi);
+  CHECK(c.nice == d.nice);
+  CHECK(c.apply_early == d.apply_early);
+  CHECK(c.passed_frames == d.passed_frames);
 }
 
 TEST_CASE("The cooldown counts stream time from the end of the last job", "[online]") {

@@ -123,6 +123,7 @@ TEST_CASE("config/rgbdvo.yaml states exactly RunConfig{}'s defaults, the ones rg
   CHECK(y.online_target_survivors == d.online_target_survivors);
   CHECK(y.online_nice == d.online_nice);
   CHECK(y.online_apply_early == d.online_apply_early);
+  CHECK(y.online_passed_frames == d.online_passed_frames);
   CHECK(y.online_cpu == d.online_cpu);
   CHECK(y.online_opencv_threads == d.online_opencv_threads);
   // The help names the same default.

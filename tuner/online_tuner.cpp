@@ -70,9 +70,9 @@ bool sameOnDims(const SearchSpace& space, const VoParams& a, const VoParams& b) 
 class JobObjective : public BatchObjective {
  public:
   JobObjective(const WindowEvaluator& ev, const SearchSpace& space, const VoParams& base, ThreadPool* pool,
-               Clock::time_point search_end, const std::atomic<bool>& cancel, double first_estimate_ms,
-               double detect_ms_per_frame, int nice, int cpu)
-      : ev_(ev), space_(space), base_(base), pool_(pool), end_(search_end), cancel_(cancel),
+               Clock::time_point search_end, const std::atomic<bool>& cancel, std::function<bool()> passed,
+               double first_estimate_ms, double detect_ms_per_frame, int nice, int cpu)
+      : ev_(ev), space_(space), base_(base), pool_(pool), end_(search_end), cancel_(cancel), passed_(std::move(passed)),
         est_ms_(first_estimate_ms), detect_ms_(detect_ms_per_frame), nice_(nice), cpu_(cpu) {}
 
   std::vector<Evaluation> evaluate(const std::vector<Eigen::VectorXd>& xs, const Deadline& deadline) override {
@@ -133,10 +133,13 @@ class JobObjective : public BatchObjective {
     }
     const int missing = ev_.missingDetections(p);
     const auto now = Clock::now();
-    if (cancel_.load() || deadline.passed() || now + fromMs(est + missing * detect_ms_) > end_) {
+    const bool cancelled = cancel_.load(), passed = !cancelled && passed_();
+    if (cancelled || passed || deadline.passed() || now + fromMs(est + missing * detect_ms_) > end_) {
       std::lock_guard<std::mutex> lk(mu_);
       ++skipped_;
-      e.error = cancel_.load() ? "skipped: job cancelled" : "skipped: would end after the deadline";
+      e.error = cancelled ? "skipped: job cancelled"
+                : passed  ? "skipped: the shortage passed"
+                          : "skipped: would end after the deadline";
       return;
     }
     e.evaluated = true;
@@ -171,6 +174,7 @@ class JobObjective : public BatchObjective {
   ThreadPool* pool_;
   const Clock::time_point end_;
   const std::atomic<bool>& cancel_;
+  const std::function<bool()> passed_;
   mutable std::mutex mu_;
   double est_ms_;
   const double detect_ms_;
@@ -247,6 +251,7 @@ std::string OnlineTunerOptions::validate() const {
   else if (!(restore_max_shortfall >= 0 && restore_max_shortfall <= 1))
     os << "restore_max_shortfall = " << restore_max_shortfall << ": must be in [0, 1]";
   else if (nice < -20 || nice > 19) os << "nice = " << nice << ": must be in [-20, 19]";
+  else if (passed_frames < 0) os << "passed_frames = " << passed_frames << ": must be >= 0";
   if (!os.str().empty()) return os.str();
   if (knob != SecondKnob::kNone) {
     auto box = (knob_lo == 0 && knob_hi == 0) ? defaultKnobBox(knob) : std::pair<int, int>{knob_lo, knob_hi};
@@ -458,6 +463,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     }
   }
   if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame) return;
+  rich_streak_.store(r.survivors() >= opt_.trigger_survivors ? rich_streak_.load() + 1 : 0);
   high_streak_ = r.survivors() >= opt_.restore_survivors ? high_streak_ + 1 : 0;
   bool restore = false;
   if (r.survivors() >= opt_.trigger_survivors) {
@@ -630,7 +636,10 @@ void OnlineTuner::runJob(const Job& job) {
     // First guess of a candidate's time: the scoring above without the tables it built (later
     // candidates reuse them), with a margin; replaced by measured times after the first candidate.
     const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
-    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, first_estimate_ms, detect_ms, opt_.nice, opt_.cpu);
+    // The shortage passed: frames since the trigger (the trigger frame reset the streak) are rich again.
+    auto passed = [this] { return opt_.passed_frames > 0 && rich_streak_.load() >= opt_.passed_frames; };
+    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, passed, first_estimate_ms, detect_ms,
+                           opt_.nice, opt_.cpu);
 
     PsoOptions pso;
     pso.particles = opt_.particles;
@@ -660,7 +669,7 @@ void OnlineTuner::runJob(const Job& job) {
         nb.fitness_before = f_before;
         nb.fitness_after = info.best_fitness;
         nb.message = "iteration " + std::to_string(info.iteration);
-        if (opt_.apply_early && opt_.apply && rec.handovers == 0 && !cancel_.load() &&
+        if (opt_.apply_early && opt_.apply && rec.handovers == 0 && !cancel_.load() && !passed() &&
             passesApplyRule(info.best_fitness, objective.bestScore(), f_before, s_before)) {
           early_theta = space.apply(base, info.best_x);
           if (validate(*early_theta).empty()) {
@@ -673,7 +682,7 @@ void OnlineTuner::runJob(const Job& job) {
         }
         publish_(nb);
       }
-      return !cancel_.load();
+      return !cancel_.load() && !passed();
     };
     const OptimResult res = optimizePso(space.dims(), objective, pso);
     const WindowEvaluator::Stats st = ev.stats();
@@ -689,12 +698,14 @@ void OnlineTuner::runJob(const Job& job) {
                                            : "shutdown: job stopped, nothing applied");
 
     const WindowScore best_score = objective.bestScore();
-    bool better = passesApplyRule(res.best_fitness, best_score, f_before, s_before);
+    rec.passed = passed();
+    const bool better = !rec.passed && passesApplyRule(res.best_fitness, best_score, f_before, s_before);
     const bool no_recovery = !better && std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
     rec.fitness_after = better ? res.best_fitness : f_before;
     std::ostringstream msg;
     msg << toString(res.stop) << ", " << res.iterations << " iterations";
-    if (rec.skipped > 0) msg << ", " << rec.skipped << " candidates skipped at the deadline";
+    if (rec.skipped > 0)
+      msg << ", " << rec.skipped << (rec.passed ? " candidates not started" : " candidates skipped at the deadline");
     if (better && !opt_.apply) {
       rec.theta_new = space.apply(base, res.best_x);
       rec.survivors_after = best_score.mean_survivors;
@@ -714,11 +725,15 @@ void OnlineTuner::runJob(const Job& job) {
                             : std::string("; applied"));
       }
     } else if (early_theta) {
-      // The early best passed the rule; the final one (lower fitness) did not: keep the early one.
+      // The early best passed the rule; the final one did not (or the shortage passed): keep the early one.
       rec.theta_new = *early_theta;
       rec.fitness_after = f_before;
-      msg << "; applied the best handed over early (after " << rec.early_evaluations
-          << " evaluations); the final best did not pass the apply rule";
+      msg << "; applied the best handed over early (after " << rec.early_evaluations << " evaluations); "
+          << (rec.passed ? "then the shortage passed" : "the final best did not pass the apply rule");
+    } else if (rec.passed) {
+      rec.survivors_after = rec.survivors_before;
+      msg << "; the shortage passed (" << opt_.passed_frames << " frames in a row with at least "
+          << opt_.trigger_survivors << " survivors since the trigger): kept the parameters in force";
     } else if (no_recovery) {
       rec.survivors_after = rec.survivors_before;
       std::ostringstream sf;
@@ -774,9 +789,11 @@ void OnlineTuner::runJob(const Job& job) {
     rec.expected_version = rec.base_version + rec.handovers - rec.handovers_replaced;
     fin.params_version = rec.expected_version;
   }
+  // A job that found the shortage gone changed nothing: the next shortage may start one at once.
+  const bool cooldown = !(rec.passed && rec.handovers == 0);
   storeRecord(std::move(rec));
   publish_(fin);
-  endJob();
+  endJob(cooldown);
 }
 
 void OnlineTuner::handOver(const Job& job, JobRecord& rec, const VoParams& theta) {
@@ -800,6 +817,7 @@ void OnlineTuner::storeRecord(JobRecord rec) {
     awaiting_.reset();
   }
   if (rec.aborted) ++counters_.aborted;
+  if (rec.passed) ++counters_.passed;
   if (rec.applied) {
     ++counters_.applied;
     previous_bests_.insert(previous_bests_.begin(), rec.theta_new);
@@ -808,9 +826,9 @@ void OnlineTuner::storeRecord(JobRecord rec) {
   jobs_.push_back(std::move(rec));
 }
 
-void OnlineTuner::endJob() {
+void OnlineTuner::endJob(bool cooldown) {
   std::lock_guard<std::mutex> lk(mu_);
-  cooldown_until_utime_ = latest_utime_.load() + static_cast<int64_t>(std::llround(opt_.cooldown_s * 1e6));
+  if (cooldown) cooldown_until_utime_ = latest_utime_.load() + static_cast<int64_t>(std::llround(opt_.cooldown_s * 1e6));
   --active_jobs_;
   running_.store(false);
 }

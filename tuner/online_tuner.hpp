@@ -69,7 +69,8 @@ struct OnlineTunerOptions {
   double budget_ms = 1000;      ///< trigger to applied, milliseconds (> 0)
   /// No trigger is taken until this long after the last job ended, seconds of stream time (frame
   /// utimes: the wall clock for a live camera; for a replay, recorded time, so the frames
-  /// between jobs do not depend on how fast this machine replays).
+  /// between jobs do not depend on how fast this machine replays). A job that ended because its
+  /// shortage passed (passed_frames) and handed nothing over starts no cooldown.
   double cooldown_s = 2.0;
   int threads = 1;              ///< threads evaluating candidates (>= 1; 1 = inline on the job thread)
   int particles = 12;
@@ -120,6 +121,12 @@ struct OnlineTunerOptions {
   int restore_frames = 4;       ///< 2..window
   double restore_max_shortfall = 0.05;
 
+  /// A shortage that passes on its own ends the job: once this many frames in a row after the
+  /// trigger have at least trigger_survivors survivors, the job starts no more candidates and
+  /// applies nothing (an early best already handed over stays). A blur of a few frames then
+  /// costs a short job, not a lowered tau_A on the rich frames that follow. 0 = never.
+  int passed_frames = 5;
+
   /// Test instrumentation: called on the job thread right after STARTED (may sleep or throw).
   std::function<void(int64_t job_id)> job_probe;
 
@@ -151,6 +158,7 @@ struct JobRecord {
   bool applied = false;
   bool aborted = false;
   bool restore = false;            ///< a restore check (one candidate: the off-line best)
+  bool passed = false;             ///< ended early: the shortage passed (passed_frames) before it applied anything
   std::string message;             ///< stop reason or abort reason
   int redetections = 0;            ///< AKAZE runs for other knob values
   int tables_built = 0, tables_cached = 0;  ///< distance tables the job built / found prewarmed
@@ -206,6 +214,7 @@ class OnlineTuner {
     uint64_t aborted = 0;
     uint64_t prewarmed = 0;       ///< distance tables built ahead of jobs
     uint64_t restore_checks = 0;  ///< jobs that checked the off-line best (counted in launched)
+    uint64_t passed = 0;          ///< jobs ended early because the shortage passed (JobRecord::passed)
     double hook_max_ms = 0;       ///< slowest onFrame, wall clock (includes preemption)
     double hook_max_cpu_ms = 0;   ///< slowest onFrame in CPU time of the VO thread
     double hook_total_cpu_ms = 0; ///< all onFrame calls, CPU time
@@ -243,7 +252,7 @@ class OnlineTuner {
   void runJob(const Job& job);
   void handOver(const Job& job, JobRecord& rec, const VoParams& theta);
   void storeRecord(JobRecord rec);
-  void endJob();
+  void endJob(bool cooldown = true);  // cooldown: the next trigger waits cooldown_s
   TuningEvent eventBase(const Job& job, TuningEvent::Kind kind, const VoParams& theta_new) const;
 
   CameraIntrinsics camera_;
@@ -256,6 +265,7 @@ class OnlineTuner {
   std::shared_ptr<TableCache> table_cache_;
   WindowFrame prev_frame_;  // VO thread only: the last frame pushed (for prewarming)
   int high_streak_ = 0;     // VO thread only: frames in a row with >= restore_survivors
+  std::atomic<int> rich_streak_{0};  // written by the VO thread: frames in a row with >= trigger_survivors
   std::unique_ptr<SearchSpace> restore_space_;  // the searched dimensions, for comparisons
 
   std::atomic<bool> running_{false};

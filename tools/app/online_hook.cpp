@@ -41,6 +41,7 @@ OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_
   o.tune_ransac = cfg.online_tune_ransac;
   o.nice = cfg.online_nice;
   o.apply_early = cfg.online_apply_early;
+  o.passed_frames = cfg.online_passed_frames;
   if (cfg.online_cpu == "auto") {
     const unsigned n = std::thread::hardware_concurrency();
     o.cpu = cfg.online_opencv_threads == 1 && n >= 2 ? static_cast<int>(n) - 1 : -1;

@@ -524,7 +524,8 @@ void studyOnline(const Settings& st, const std::vector<Scenario>& scs) {
             << ", trigger < " << st.online.trigger_survivors << ", window " << st.online.window << ", budget "
             << st.online.budget_ms << " ms, " << st.online.threads << " tuner thread(s), " << st.online.particles
             << " particles x " << st.online.iterations << " iterations, knob " << toString(st.online.knob) << ", fitness "
-            << toString(st.online.fitness.kind) << ", nice " << st.online.nice << ", apply early " << st.online.apply_early << "\n";
+            << toString(st.online.fitness.kind) << ", nice " << st.online.nice << ", apply early " << st.online.apply_early
+            << ", passed frames " << st.online.passed_frames << "\n";
   for (const Scenario& sc : scs) {
     std::vector<double> ate_off, ate_on, surv_off, surv_on, low_off, low_on, t_applied, lat_ratio, lat_busy, lat_idle,
         hook_p99, jobs_n, applied_n, trig_n;
@@ -766,14 +767,14 @@ int main(int argc, char** argv) {
     if (cli::wantsHelp(args)) {
       std::cout << "usage: bench_online [--data DIR] [--study floor,cvthreads,knob,cost,online,latency,paced] [--reps N]\n"
                    "  [--scenarios LIST] [--params P] [--threads N] [--budget-ms MS] [--knob K] [--fitness self|rpe]\n"
-                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1] [--tuner-cpu N (-1 = not pinned)]\n"
+                   "  [--trigger N] [--cooldown-s S] [--nice N] [--window N] [--particles N] [--iterations N] [--apply-early 0|1] [--passed-frames N] [--tuner-cpu N (-1 = not pinned)]\n"
                    "  [--tau-lo T] [--tau-hi T] [--dark-gain G] [--dark-blur S] [--dark-from I] [--dark-to I] [--cv-threads N (0 = OpenCV default, as rgbdvo run --online)]\n"
                    "  [--verbose] [--write-tum DIR (writes the one scenario as a TUM folder and exits)]\n";
       return 0;
     }
     cli::Args a(args, {"verbose"}, {"data", "study", "reps", "scenarios", "params", "threads", "budget-ms", "knob", "fitness",
                            "trigger", "cooldown-s", "nice", "window", "particles", "iterations", "tau-lo", "tau-hi",
-                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum", "apply-early", "tuner-cpu"});
+                           "dark-gain", "dark-blur", "dark-from", "dark-to", "cv-threads", "seed", "write-tum", "apply-early", "passed-frames", "tuner-cpu"});
     Settings st;
     st.data = a.get("data", std::getenv("RGBDVO_DATA") ? std::getenv("RGBDVO_DATA") : "../shared/data");
     st.reps = static_cast<int>(a.getInt("reps", 3, 1, 1000));
@@ -790,6 +791,7 @@ int main(int argc, char** argv) {
     st.online.particles = static_cast<int>(a.getInt("particles", st.online.particles));
     st.online.iterations = static_cast<int>(a.getInt("iterations", st.online.iterations));
     st.online.apply_early = a.getInt("apply-early", st.online.apply_early ? 1 : 0) != 0;
+    st.online.passed_frames = a.getInt("passed-frames", st.online.passed_frames);
     st.online.cpu = static_cast<int>(a.getInt("tuner-cpu", st.online.cpu));
     st.online.tau_lo = a.getDouble("tau-lo", st.online.tau_lo);
     st.online.tau_hi = a.getDouble("tau-hi", st.online.tau_hi);
