@@ -133,8 +133,8 @@ std::string knownParams() {
 
 VoParams paramsFromNode(const std::string& path, const YAML::Node& map, VoParams p) {
   if (!map.IsMap()) throw ConfigError(where(path, map) + ": expected a map of parameter: value");
-  // The method first: it sets the default of akaze_sublevels, which a key of the same map then
-  // overrides whatever the order.
+  // The method first: it sets the defaults of akaze_sublevels and tau_a, which a key of the same
+  // map then overrides whatever the order.
   for (const auto& kv : map) {
     if (!kv.first.IsScalar() || kv.first.Scalar() != "method") continue;
     VoMethod m;
@@ -341,7 +341,6 @@ RunConfig loadRunConfig(const std::string& path) {
         const std::string full = key + "." + k2;
         if (full == "runtime.queue_capacity") rc.queue_capacity = integer(1, 1000);
         else if (full == "runtime.realtime") rc.realtime = boolean();
-        else if (full == "runtime.keyframe_postpone") rc.keyframe_postpone = integer(0, 100);
         else if (full == "lcm.url") rc.lcm_url = text();
         else if (full == "lcm.pose_channel") rc.pose_channel = text();
         else if (full == "lcm.odometry_channel") rc.odometry_channel = text();

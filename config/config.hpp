@@ -47,7 +47,6 @@ struct RunConfig {
   // runtime
   int queue_capacity = 4;        ///< frames buffered between capture and VO; full: drop the oldest
   bool realtime = false;         ///< pace replay at the recorded rate
-  int keyframe_postpone = 0;     ///< frames a new keyframe may slip while its job runs (0 = always wait)
   // lcm
   std::string lcm_url;           ///< "" = no LCM publishing
   std::string pose_channel = "RGBDVO_POSE";

@@ -12,9 +12,6 @@ T_body_camera:                  # camera-to-body extrinsic applied to the LCM po
 runtime:
   queue_capacity: 4             # frames between capture and VO; when full the oldest is dropped
   realtime: false               # pace replay at the recorded rate
-  keyframe_postpone: 0          # frames a new keyframe may slip while the second core prepares it
-                                # (tracked against the old one meanwhile): the VO thread never waits
-                                # for it, the trajectory then varies run to run; 0 = always wait
 lcm:
   url: ""                       # "" = off; memq:// (in-process), udpm://239.255.76.67:7667?ttl=0
   pose_channel: RGBDVO_POSE

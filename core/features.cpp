@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 #include <chrono>
+#include <sstream>
 #include <stdexcept>
 
 namespace rgbdvo {
@@ -108,10 +109,14 @@ void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, con
   }
 }
 
-bool sameDetection(const VoParams& a, const VoParams& b, std::string* why) {
+bool sameDetection(const VoParams& a, const VoParams& b, std::string* why, const char* a_label) {
   auto differ = [&](const char* name, double x, double y) {
     if (x == y) return false;
-    if (why) *why = std::string(name) + " = " + std::to_string(y) + " differs from " + std::to_string(x);
+    if (why) {
+      std::ostringstream os;
+      os << name << " = " << y << " differs from " << x << " (" << a_label << ")";
+      *why = os.str();
+    }
     return true;
   };
   return !(differ("akaze_octaves", a.akaze_octaves, b.akaze_octaves) ||
@@ -143,11 +148,13 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
     cv::Mat small;
     cv::resize(gray, small, cv::Size(gray.cols / d, gray.rows / d), 0, 0, cv::INTER_AREA);
     akaze->detectAndCompute(small, cv::noArray(), kps, desc);
-    // Pixel centres: small pixel (x, y) covers full-resolution [d x, d x + d).
-    const float s = static_cast<float>(d), off = 0.5f * (s - 1.0f);
+    // Pixel centres: small pixel x covers full-resolution [sx x, sx (x + 1)), where sx is the
+    // true ratio of the widths (not d when d does not divide the image size).
+    const float sx = static_cast<float>(gray.cols) / static_cast<float>(small.cols),
+                sy = static_cast<float>(gray.rows) / static_cast<float>(small.rows);
     for (cv::KeyPoint& k : kps) {
-      k.pt = cv::Point2f(k.pt.x * s + off, k.pt.y * s + off);
-      k.size *= s;
+      k.pt = cv::Point2f((k.pt.x + 0.5f) * sx - 0.5f, (k.pt.y + 0.5f) * sy - 0.5f);
+      k.size *= 0.5f * (sx + sy);
     }
   } else {
     akaze->detectAndCompute(gray, cv::noArray(), kps, desc);

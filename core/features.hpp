@@ -49,8 +49,8 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
 
 /// Whether extractFeatures() gives the same keypoints under a and b up to the threshold tau_a
 /// (which selectByResponse() handles): the AKAZE settings and the depth check agree. `why`, when
-/// given, gets the first parameter that differs ("name = b's value differs from a's").
-bool sameDetection(const VoParams& a, const VoParams& b, std::string* why = nullptr);
+/// given, gets the first parameter that differs ("name = b's value differs from a's (a_label)").
+bool sameDetection(const VoParams& a, const VoParams& b, std::string* why = nullptr, const char* a_label = "the detection's");
 
 /// Pixels (raw, distorted image coordinates) with valid depth under the same rule, back-projected:
 /// `keep` gets the indices into `px` that passed, `points` their camera-frame points.

@@ -663,12 +663,6 @@ void Odometry::provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared)
   }
 }
 
-bool Odometry::postponeKeyframe() {
-  if (!pending_ || provided_ || matcher_ || !kf_) return false;  // the first keyframe is never late
-  ++pending_->due_seq;
-  return true;
-}
-
 void Odometry::adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& T_tracked_anchored, int anchors,
                              FrameResult* r, Eigen::Isometry3d* T_world_pred) {
   map_ = std::move(map);
@@ -694,6 +688,51 @@ void Odometry::adoptKeyframeNow(Reference k, FrameResult* r, Eigen::Isometry3d* 
   const Eigen::Isometry3d T = anchorToMap(k, &map, &anchors, &links, &r->times);
   k.links = std::move(links);
   adoptKeyframe(std::move(k), std::move(map), T, anchors, r, T_world_pred);
+}
+
+void Odometry::startAtFirstKeyframe() {
+  kf_->synced = false;
+  prev_ = kf_;
+  T_world_prev_ = kf_->T_world;
+  prev_utime_ = kf_->f.utime;
+}
+
+void Odometry::adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred) {
+  // The deferred keyframe is due: its detection (handed in, or made now), moved to its capture
+  // time with the motion of its own frame.
+  Pending pk = std::move(*pending_);
+  pending_.reset();
+  std::shared_ptr<const PreparedKeyframe> prep = std::move(provided_);
+  provided_.reset();
+  std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
+  if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
+    pk.params_version = params_version_;
+    if (prep && prep->seq == pk.f.seq && prep->all && prep->detected_with.tau_a == detectionParams().tau_a &&
+        sameDetection(prep->detected_with, detectionParams())) {
+      // Parameters changed while the job ran, not the detection: select and anchor again.
+      const double detect_ms = prep->times.detect, depth_ms = prep->times.depth;
+      pk.f = selectForParams(*prep->all);
+      prep = prepareKeyframe(pk);
+      r->times.detect += detect_ms;
+      r->times.depth += depth_ms;
+    } else {
+      prep = prepareKeyframe(pk);
+    }
+  }
+  MapRefs map = prep->map;
+  r->times.detect += prep->times.detect;
+  r->times.depth += prep->times.depth;
+  r->times.match += prep->times.match;
+  r->times.ransac1 += prep->times.ransac1;
+  r->times.refine += prep->times.refine;
+  if (prep->ok) {
+    const bool first = !kf_;
+    Reference k = prep->k;
+    k.pyramid = std::move(pyramid);
+    adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, r, T_world_pred);
+    if (first) startAtFirstKeyframe();
+    else prev_ = kf_;
+  }
 }
 
 FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame) {
@@ -730,48 +769,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     return k;
   };
 
-  if (pending_ && cur.seq >= pending_->due_seq) {
-    // The deferred keyframe is due: its detection (handed in, or made now), moved to its capture
-    // time with the motion of its own frame.
-    Pending pk = std::move(*pending_);
-    pending_.reset();
-    std::shared_ptr<const PreparedKeyframe> prep = std::move(provided_);
-    provided_.reset();
-    std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
-    if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
-      pk.params_version = params_version_;
-      if (prep && prep->seq == pk.f.seq && prep->all && prep->detected_with.tau_a == detectionParams().tau_a &&
-          sameDetection(prep->detected_with, detectionParams())) {
-        // Parameters changed while the job ran, not the detection: select and anchor again.
-        const double detect_ms = prep->times.detect, depth_ms = prep->times.depth;
-        pk.f = selectForParams(*prep->all);
-        prep = prepareKeyframe(pk);
-        r.times.detect += detect_ms;
-        r.times.depth += depth_ms;
-      } else {
-        prep = prepareKeyframe(pk);
-      }
-    }
-    MapRefs map = prep->map;
-    r.times.detect += prep->times.detect;
-    r.times.depth += prep->times.depth;
-    r.times.match += prep->times.match;
-    r.times.ransac1 += prep->times.ransac1;
-    r.times.refine += prep->times.refine;
-    if (prep->ok) {
-      const bool first = !kf_;
-      Reference k = prep->k;
-      k.pyramid = std::move(pyramid);
-      adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, &r, &T_world_pred);
-      if (first) {
-        // The first keyframe, as the inline branch below makes it.
-        kf_->synced = false;
-        T_world_prev_ = kf_->T_world;
-        prev_utime_ = kf_->f.utime;
-      }
-      prev_ = kf_;
-    }
-  }
+  if (pending_ && cur.seq >= pending_->due_seq) adoptDueKeyframe(&r, &T_world_pred);
 
   if (!kf_ && !pending_ && !cur.has_detection && frame && p.track_flow && p.keyframe_delay > 0 && !matcher_) {
     // The first frame's pose is the initial pose whatever its keypoints, so it is published now;
@@ -807,10 +805,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     r.ref_seq = cur.seq;
     r.is_keyframe = true;
     kf_ = makeReference(std::move(cur), T_world_ref_, {}, {});
-    kf_->synced = false;
-    prev_ = kf_;
-    T_world_prev_ = T_world_ref_;
-    prev_utime_ = kf_->f.utime;
+    startAtFirstKeyframe();
     return r;
   }
   r.ref_seq = kf_->f.seq;

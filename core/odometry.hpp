@@ -143,12 +143,6 @@ class Odometry {
   /// have changed since serves only with its detection, when the new parameters detect the same
   /// way; the due frame redoes the rest.
   void provideKeyframe(std::shared_ptr<const PreparedKeyframe> prepared);
-  /// Moves the waiting keyframe's due frame one frame later, so that the next frame is tracked
-  /// against the current keyframe while its job is still running (a live stream that must not
-  /// wait for the spare core). False, and nothing changes, when no job result is outstanding.
-  /// The trajectory then depends on when the job finishes: a caller that wants it reproducible
-  /// never postpones.
-  bool postponeKeyframe();
   /// AKAZE detections made by process() or handed in, since construction (precomputed features
   /// given to processFeatures are not counted).
   uint64_t detections() const { return detections_; }
@@ -246,6 +240,11 @@ class Odometry {
                      Eigen::Isometry3d* T_world_pred);
   /// adoptKeyframe with the anchoring done now, against mapWithKeyframe().
   void adoptKeyframeNow(Reference k, FrameResult* r, Eigen::Isometry3d* T_world_pred);
+  /// The waiting keyframe is due: adopts its job's result (or prepares it now when there is none,
+  /// or the parameters changed in a way its detection cannot serve).
+  void adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred);
+  /// The state that follows the first keyframe: no previous frame but the keyframe itself.
+  void startAtFirstKeyframe();
 
   CameraIntrinsics cam_;
   VoParams params_;

@@ -451,50 +451,6 @@ TEST_CASE("the first frame's pose is published before its detection, which becom
   }
 }
 
-TEST_CASE("a postponed keyframe is adopted later: the frames between are tracked against the old one") {
-  const Rendered& s = textured90();
-  VoParams p;
-  REQUIRE(p.keyframe_delay > 0);
-  Odometry odo(s.cam, p);
-  odo.process(s.frames[0]);
-  REQUIRE(odo.pendingKeyframeDue() == s.frames[1].seq);
-  CHECK_FALSE(odo.postponeKeyframe());  // the first keyframe is never late
-  Trajectory est;
-  est.push_back({s.frames[0].utime * 1e-6, odo.pose()});
-  int streak = 0, slipped_frames = 0, adopted_late = 0;
-  uint64_t last_ref = 0;
-  for (size_t i = 1; i < s.frames.size(); ++i) {
-    const uint64_t due = odo.pendingKeyframeDue();
-    const bool is_due = i > 1 && due != 0 && due <= s.frames[i].seq;
-    // Each waiting keyframe slips twice, as rgbdvo run does with keyframe_postpone 2 and a slow
-    // second core, and is adopted at the third frame.
-    const bool slip = is_due && streak < 2;
-    if (slip) {
-      REQUIRE(odo.postponeKeyframe());
-      CHECK(odo.pendingKeyframeDue() == due + 1);
-      ++streak;
-    } else if (is_due) {
-      adopted_late += streak == 2;
-      streak = 0;
-    }
-    const FrameResult r = odo.process(s.frames[i]);
-    INFO("frame " << i);
-    REQUIRE(r.status == VoStatus::kSuccess);
-    if (slip) {
-      CHECK(r.ref_seq == last_ref);  // still the keyframe in force, not the one waiting
-      ++slipped_frames;
-    }
-    last_ref = r.ref_seq;
-    est.push_back({s.frames[i].utime * 1e-6, r.T_world_cur});
-  }
-  INFO(slipped_frames << " frames tracked while a keyframe waited, " << adopted_late << " adopted two frames late");
-  CHECK(slipped_frames >= 4);
-  CHECK(adopted_late >= 2);
-  const double ate = computeAte(s.gt, est).rmse_m;
-  INFO("ATE " << ate);
-  CHECK(ate < 0.006);  // the bound of the unpostponed run in the first keyframe test
-}
-
 TEST_CASE("new parameters that detect the same way keep a keyframe job's detection, with the inline trajectory") {
   const Rendered& s = textured90();
   VoParams p;
@@ -527,11 +483,14 @@ TEST_CASE("new parameters that detect the same way keep a keyframe job's detecti
 }
 
 TEST_CASE("AKAZE on a decimated image gives keypoints in full-resolution pixels, near the full-size ones") {
+  // 3 does not divide 640: the mapping must use the true ratio of the sizes, not the factor.
+  const int d = GENERATE(2, 3);
   const Rendered& s = textured90();
   VoParams full;
   VoParams half = full;
-  half.akaze_decimate = 2;
-  half.tau_a = 0.0007;  // a half-size image has fewer and weaker responses
+  half.akaze_decimate = d;
+  half.tau_a = d == 2 ? 0.0007 : 0.0005;  // a smaller image has fewer and weaker responses
+  INFO("akaze_decimate " << d);
   std::string why;
   CHECK_FALSE(sameDetection(full, half, &why));
   CHECK(why.find("akaze_decimate") == 0);
@@ -540,7 +499,7 @@ TEST_CASE("AKAZE on a decimated image gives keypoints in full-resolution pixels,
     const Frame& f = s.frames[i];
     const FrameFeatures a = extractFeatures(f, s.cam, full);
     const FrameFeatures b = extractFeatures(f, s.cam, half);
-    REQUIRE(b.size() >= 50);
+    REQUIRE(b.size() >= (d == 2 ? 50 : 25));
     REQUIRE(b.grey.size() == f.rgb.size());  // flow still runs at full resolution
     for (int k = 0; k < b.size(); ++k) {
       const cv::KeyPoint& kp = b.keypoints[k];
@@ -553,10 +512,10 @@ TEST_CASE("AKAZE on a decimated image gives keypoints in full-resolution pixels,
       CHECK(b.points[k].z() == Approx(z).epsilon(1e-9));
       double best = 1e9;
       for (const cv::KeyPoint& q : a.keypoints) best = std::min(best, static_cast<double>(std::hypot(q.pt.x - kp.pt.x, q.pt.y - kp.pt.y)));
-      near += best <= 2.0;
+      near += best <= (d == 2 ? 2.0 : 3.0);
       ++total;
     }
   }
-  INFO(near << " of " << total << " decimated keypoints within 2 px of a full-size one");
+  INFO(near << " of " << total << " decimated keypoints within " << (d == 2 ? 2 : 3) << " px of a full-size one");
   CHECK(near >= 0.5 * total);
 }

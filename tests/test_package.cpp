@@ -101,7 +101,6 @@ TEST_CASE("config/rgbdvo.yaml states exactly RunConfig{}'s defaults, the ones rg
   CHECK(d.T_body_camera.isApprox(opticalToBody(), 1e-12));
   CHECK(y.queue_capacity == d.queue_capacity);
   CHECK(y.realtime == d.realtime);
-  CHECK(y.keyframe_postpone == d.keyframe_postpone);
   CHECK(y.lcm_url == d.lcm_url);
   CHECK(y.pose_channel == d.pose_channel);
   CHECK(y.odometry_channel == d.odometry_channel);
@@ -392,6 +391,7 @@ TEST_CASE("Selecting the paper's method gives it the paper's AKAZE unless a valu
   const VoParams kf;
   REQUIRE(kf.akaze_sublevels != kPaperAkazeSublevels);
   CHECK(namedParams("manual").akaze_sublevels == kPaperAkazeSublevels);
+  CHECK(namedParams("manual").tau_a == kPaperTauA);
   CHECK(resolveParams("op2").akaze_sublevels == kPaperAkazeSublevels);
   CHECK(resolveParams("keyframe").akaze_sublevels == kf.akaze_sublevels);
   const fs::path d = test::tempDir("method_cfg");
@@ -400,6 +400,7 @@ TEST_CASE("Selecting the paper's method gives it the paper's AKAZE unless a valu
   writeFile(d / "paper3b.yaml", "akaze_sublevels: 3\nmethod: paper\n");
   writeFile(d / "paper2.yaml", "akaze_sublevels: 2\nmethod: paper\n");
   CHECK(loadParamsFile((d / "paper.yaml").string()).akaze_sublevels == kPaperAkazeSublevels);
+  CHECK(loadParamsFile((d / "paper.yaml").string()).tau_a == kPaperTauA);
   CHECK(loadParamsFile((d / "paper3a.yaml").string()).akaze_sublevels == 3);
   CHECK(loadParamsFile((d / "paper3b.yaml").string()).akaze_sublevels == 3);
   CHECK(loadParamsFile((d / "paper2.yaml").string()).akaze_sublevels == 2);  // set explicitly: kept
@@ -409,5 +410,14 @@ TEST_CASE("Selecting the paper's method gives it the paper's AKAZE unless a valu
   p.akaze_sublevels = 6;
   selectMethod(&p, VoMethod::kPaper);
   CHECK(p.akaze_sublevels == 6);
+  // The parameter table's documentation names both methods' defaults as they are.
+  auto shown = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  CHECK_THAT(std::string(findParam("tau_a")->doc), Catch::Contains("default " + shown(kf.tau_a)) && Catch::Contains(shown(kPaperTauA)));
+  CHECK_THAT(std::string(findParam("akaze_sublevels")->doc),
+             Catch::Contains("default " + shown(kf.akaze_sublevels)) && Catch::Contains("method " + shown(kPaperAkazeSublevels)));
   fs::remove_all(d);
 }

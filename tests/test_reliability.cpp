@@ -578,7 +578,7 @@ TEST_CASE("Bad online_tuner values and an unwritable --trajectory exit 2 before 
   CHECK_FALSE(fs::exists(dir / "t.txt"));
   CHECK(fs::exists("/dev/null"));
   // Config errors exit 2 whatever their section (parameters, camera, runtime, lcm).
-  for (const char* text : {"params:\n  tau_a: 5\n", "camera:\n  fx: -1\n", "runtime:\n  realtime: maybe\n", "runtime:\n  keyframe_postpone: -1\n", "T_body_camera:\n  ? [translation]\n  : [0, 0, 0]\n", "lcm:\n  url: [1]\n",
+  for (const char* text : {"params:\n  tau_a: 5\n", "camera:\n  fx: -1\n", "runtime:\n  realtime: maybe\n", "runtime:\n  queue_capacity: 0\n", "T_body_camera:\n  ? [translation]\n  : [0, 0, 0]\n", "lcm:\n  url: [1]\n",
                                   "bogus: 1\n"}) {
     const std::string cfg = writeFile(dir / "x.yaml", text);
     const Cmd e = shell(exe() + " run --quiet --config " + cfg + src + traj);

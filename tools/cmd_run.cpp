@@ -132,7 +132,6 @@ static int runCommand(const std::vector<std::string>& argv) {
   RuntimeOptions ro;
   ro.queue_capacity = static_cast<size_t>(a.getInt("queue", cfg.queue_capacity, 1, 1000));
   ro.realtime = a.flag("realtime") || cfg.realtime;
-  ro.keyframe_postpone = cfg.keyframe_postpone;
   // A recording (.oni) follows the replay rule of every other source: every frame as fast as the
   // VO goes, at the recorded rate only with --realtime (an explicit ?speed= in SPEC still wins).
   so.playback_speed = ro.realtime ? 1.0 : 0.0;

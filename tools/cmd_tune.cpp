@@ -107,9 +107,15 @@ std::string exact(double v) {
   return b;
 }
 
-std::string spreadLine(const std::string& name, const Spread& s) {
+// `error`: why no run was scored, printed instead of the figures when none was.
+std::string spreadLine(const std::string& name, const Spread& s, const std::string& error = {}) {
   std::ostringstream os;
-  os << std::left << std::setw(8) << name << std::right << std::fixed << std::setprecision(4) << "  mean " << s.mean
+  os << std::left << std::setw(8) << name << std::right;
+  if (s.n == 0 && !error.empty()) {
+    os << "  not scored: " << error;
+    return os.str();
+  }
+  os << std::fixed << std::setprecision(4) << "  mean " << s.mean
      << "  sd " << s.sd << "  min " << s.min << "  max " << s.max << "  (n " << s.n;
   if (s.failed) os << ", failed " << s.failed;
   os << ")";
@@ -645,8 +651,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
           const Spread sp = spreadOf(v);
           // A set no run of which could be scored says why rather than printing zeros (the
           // paper's sets detect with other AKAZE settings than a keyframe-method cache holds).
-          if (sp.n == 0) sum << "   " << std::left << std::setw(8) << names[k] << std::right << "  not scored: " << error << "\n";
-          else sum << "   " << spreadLine(names[k], sp) << "\n";
+          sum << "   " << spreadLine(names[k], sp, error) << "\n";
         }
       }
       // The normalised aggregate of each set, over search and holdout sequences, with the base

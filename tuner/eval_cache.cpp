@@ -178,7 +178,7 @@ bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::
     if (why) *why = "tau_a = " + std::to_string(p.tau_a) + " is below the cache's detection threshold " + std::to_string(tau_lo);
     return false;
   }
-  return sameDetection(detect, p, why);
+  return sameDetection(detect, p, why, "the cache's");
 }
 
 bool SequenceCache::compatible(const VoParams& p, std::string* why) const { return cacheServes(detect_, tau_lo_, p, why); }

@@ -411,10 +411,7 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.seq = r.seq;
   wf.utime = r.utime;
   wf.detection = std::move(detection);
-  wf.akaze_octaves = in_force.akaze_octaves;
-  wf.akaze_sublevels = in_force.akaze_sublevels;
-  wf.akaze_diffusivity = in_force.akaze_diffusivity;
-  wf.akaze_decimate = in_force.akaze_decimate;
+  wf.akaze = akazeKey(in_force);
   if (opt_.knob != SecondKnob::kNone || !wf.detection) wf.frame = std::make_shared<const Frame>(frame);  // shares the pixels
   if (!wf.detection)  // an optical-flow frame: the tuning job detects it at the live floor
     wf.detect_tau = in_force.detect_floor_tau > 0 ? std::min(in_force.detect_floor_tau, in_force.tau_a) : in_force.tau_a;
@@ -422,12 +419,11 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.survivors = r.survivors();
   wf.params_version = r.params_version;
   if (opt_.prewarm_tables && wf.detection && prev_frame_.detection && !running_.load() && !shut_.load() &&
-      job_pool_->queued() == 0 && wf.akaze_octaves == prev_frame_.akaze_octaves &&
-      wf.akaze_sublevels == prev_frame_.akaze_sublevels && wf.akaze_diffusivity == prev_frame_.akaze_diffusivity) {
+      job_pool_->queued() == 0 && wf.akaze == prev_frame_.akaze) {
     // Copies of two shared pointers and a few numbers; the table is built on the tuner's thread.
     auto a = prev_frame_.detection, b = wf.detection;
     const uint64_t sa = prev_frame_.seq, sb = wf.seq;
-    const AkazeKey key{wf.akaze_octaves, wf.akaze_sublevels, wf.akaze_diffusivity};
+    const AkazeKey key = wf.akaze;
     const int cap = opt_.fitness.max_keypoints;
     auto cache = table_cache_;
     const int nice = opt_.nice, cpu = opt_.cpu;

@@ -143,7 +143,7 @@ ScoreTable LocalScorer::score(const ScoreRequest& r) {
         const VoParams* p = &params[set];
         const std::string* why = &bad[set];
         const uint64_t seed = r.seeds[s];
-        group.run([=, this] {
+        group.run([this, deadline, slot, p, why, cache, seed] {
           if (deadline && std::chrono::steady_clock::now() >= *deadline) return;  // skipped
           if (!why->empty()) {
             slot->evaluated = true;

@@ -5,6 +5,18 @@
 
 namespace rgbdvo {
 
+AkazeKey akazeKey(const VoParams& p) {
+  return {p.akaze_octaves, p.akaze_sublevels, p.akaze_diffusivity, p.akaze_decimate};
+}
+
+VoParams withAkaze(VoParams p, const AkazeKey& k) {
+  p.akaze_octaves = k[0];
+  p.akaze_sublevels = k[1];
+  p.akaze_diffusivity = k[2];
+  p.akaze_decimate = k[3];
+  return p;
+}
+
 FrameWindow::FrameWindow(size_t capacity) : capacity_(capacity) {
   if (capacity < 2)
     throw std::invalid_argument("window = " + std::to_string(capacity) + ": must be >= 2 frames");

@@ -17,6 +17,7 @@
 #include "core/odometry.hpp"
 
 #include <Eigen/Geometry>
+#include <array>
 #include <cstddef>
 #include <cstdint>
 #include <deque>
@@ -27,13 +28,19 @@
 namespace rgbdvo {
 
 /// One processed frame as the window holds it.
+/// AKAZE settings that shape a detection besides its threshold: octaves, sublevels, diffusivity,
+/// decimate. A detection serves another parameter set only when these are equal.
+using AkazeKey = std::array<int, 4>;
+AkazeKey akazeKey(const VoParams& p);
+/// `p` with the AKAZE settings of `k`.
+VoParams withAkaze(VoParams p, const AkazeKey& k);
+
 struct WindowFrame {
   uint64_t seq = 0;
   int64_t utime = 0;                               ///< capture time, microseconds
   std::shared_ptr<const FrameFeatures> detection;  ///< Odometry::lastDetection() of this frame
   /// AKAZE settings the detection was made with (the live parameters of that frame).
-  int akaze_octaves = VoParams{}.akaze_octaves, akaze_sublevels = VoParams{}.akaze_sublevels,
-      akaze_diffusivity = VoParams{}.akaze_diffusivity, akaze_decimate = VoParams{}.akaze_decimate;
+  AkazeKey akaze = akazeKey(VoParams{});
   std::shared_ptr<const Frame> frame;              ///< raw frame, or nullptr when not kept
   VoStatus status = VoStatus::kFirstFrame;         ///< the live VO's outcome
   int survivors = 0;                               ///< live n_loop2

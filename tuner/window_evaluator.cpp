@@ -19,7 +19,7 @@ double msSince(Clock::time_point t0) {
 }
 std::string keyText(const AkazeKey& k) {
   return "akaze_octaves " + std::to_string(k[0]) + ", akaze_sublevels " + std::to_string(k[1]) +
-         ", akaze_diffusivity " + std::to_string(k[2]);
+         ", akaze_diffusivity " + std::to_string(k[2]) + ", akaze_decimate " + std::to_string(k[3]);
 }
 }  // namespace
 
@@ -73,7 +73,6 @@ std::shared_ptr<const FrameFeatures> strongest(const std::shared_ptr<const Frame
   return std::make_shared<const FrameFeatures>(std::move(f));
 }
 
-AkazeKey akazeKey(const VoParams& p) { return {p.akaze_octaves, p.akaze_sublevels, p.akaze_diffusivity}; }
 
 std::shared_ptr<const DistanceTable> TableCache::find(uint64_t seq_a, uint64_t seq_b, const AkazeKey& key, int cap) const {
   std::lock_guard<std::mutex> lk(mu_);
@@ -126,12 +125,8 @@ WindowEvaluator::WindowEvaluator(std::vector<WindowFrame> frames, const CameraIn
   for (size_t i = 0; i < frames_.size(); ++i) {
     if (live_[i]) continue;
     const WindowFrame& f = frames_[i];
-    VoParams d;
+    VoParams d = withAkaze(VoParams{}, f.akaze);
     d.tau_a = f.detect_tau;
-    d.akaze_octaves = f.akaze_octaves;
-    d.akaze_sublevels = f.akaze_sublevels;
-    d.akaze_diffusivity = f.akaze_diffusivity;
-    d.akaze_decimate = f.akaze_decimate;
     const auto t0 = Clock::now();
     live_[i] = strongest(std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d)), opt_.max_keypoints);
     ++stats_.detections;
@@ -150,7 +145,7 @@ int WindowEvaluator::indexOf(uint64_t seq) const {
 
 std::shared_ptr<const FrameFeatures> WindowEvaluator::detection(int i, const AkazeKey& key, const VoParams& p) const {
   const WindowFrame& f = frames_[i];
-  if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) return live_[i];
+  if (key == f.akaze) return live_[i];
   std::shared_ptr<DetSlot> slot;
   {
     std::lock_guard<std::mutex> lk(mu_);
@@ -162,11 +157,8 @@ std::shared_ptr<const FrameFeatures> WindowEvaluator::detection(int i, const Aka
     if (!f.frame)
       throw std::invalid_argument("tuning window: frame " + std::to_string(f.seq) + " kept no raw frame to detect with " +
                                   keyText(key) + " (enable re-detection)");
-    VoParams d = p;
+    VoParams d = withAkaze(p, key);
     d.tau_a = f.floorTau();
-    d.akaze_octaves = key[0];
-    d.akaze_sublevels = key[1];
-    d.akaze_diffusivity = key[2];
     const auto t0 = Clock::now();
     auto feats = strongest(std::make_shared<const FrameFeatures>(extractFeatures(*f.frame, cam_, d)), opt_.max_keypoints);
     const double ms = msSince(t0);
@@ -188,8 +180,7 @@ const DistanceTable& WindowEvaluator::table(int i, int j, const AkazeKey& key, c
   }
   std::call_once(slot->once, [&] {
     const WindowFrame &fa = frames_[i], &fb = frames_[j];
-    const bool live = key == AkazeKey{fa.akaze_octaves, fa.akaze_sublevels, fa.akaze_diffusivity} &&
-                      key == AkazeKey{fb.akaze_octaves, fb.akaze_sublevels, fb.akaze_diffusivity};
+    const bool live = key == fa.akaze && key == fb.akaze;
     if (live && cache_) {
       if (auto t = cache_->find(fa.seq, fb.seq, key, opt_.max_keypoints)) {
         slot->table = std::move(t);
@@ -217,7 +208,7 @@ int WindowEvaluator::missingDetections(const VoParams& p) const {
   std::lock_guard<std::mutex> lk(mu_);
   for (int i = 0; i < frames(); ++i) {
     const WindowFrame& f = frames_[i];
-    if (key == AkazeKey{f.akaze_octaves, f.akaze_sublevels, f.akaze_diffusivity}) continue;
+    if (key == f.akaze) continue;
     auto it = dets_.find({i, key});
     if (it == dets_.end() || !it->second->features) ++n;
   }

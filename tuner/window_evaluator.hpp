@@ -100,10 +100,6 @@ struct WindowScore {
   std::string error;              ///< why the fitness is +inf, if it is
 };
 
-/// AKAZE settings that shape the scale space; a detection is reusable only for equal settings.
-using AkazeKey = std::array<int, 3>;  ///< octaves, sublevels, diffusivity
-AkazeKey akazeKey(const VoParams& p);
-
 /// Distance tables between consecutive live frames, built ahead of a job (between jobs, on the
 /// tuner's thread) and shared by every job whose window holds the pair. Keyed by the two
 /// frames' seq; valid for the live AKAZE settings and the evaluator's max_keypoints cap with

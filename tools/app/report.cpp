@@ -53,8 +53,7 @@ void printRunSummary(std::ostream& os, const RunSummary& s) {
     if (t.kf_wait_ms >= 0) kf_wait.push_back(t.kf_wait_ms);
   if (!kf_wait.empty())
     os << "keyframes:  " << kf_wait.size() << " prepared on the second core (AKAZE, map anchoring); tracking waited for them median "
-       << quantile(kf_wait, 0.5) << " ms, max " << quantile(kf_wait, 1.0) << " ms; "
-       << c.keyframes_postponed << " frames tracked on the old keyframe while the new one's job ran\n";
+       << quantile(kf_wait, 0.5) << " ms, max " << quantile(kf_wait, 1.0) << " ms\n";
   os << std::setprecision(1) << "throughput: " << (s.wall_s > 0 ? static_cast<double>(c.processed) / s.wall_s : 0.0)
      << " frames/s over " << std::setprecision(2) << s.wall_s << " s\n";
   if (c.params_applied || c.params_rejected)

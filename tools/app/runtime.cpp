@@ -153,8 +153,6 @@ Runtime::Runtime(std::unique_ptr<FrameSource> source, const CameraIntrinsics& ca
   if (!source_) throw std::invalid_argument("Runtime: null frame source");
   if (opt_.queue_capacity < 1)
     throw std::invalid_argument("queue_capacity = " + std::to_string(opt_.queue_capacity) + ": must be >= 1");
-  if (opt_.keyframe_postpone < 0 || opt_.keyframe_postpone > 100)
-    throw std::invalid_argument("keyframe_postpone = " + std::to_string(opt_.keyframe_postpone) + ": must be 0..100 frames");
   odometry_ = std::make_unique<Odometry>(camera_, params);
   queue_ = std::make_unique<Queue>(opt_.queue_capacity);
 }
@@ -293,13 +291,6 @@ double Runtime::collectKeyframeDetection(uint64_t next_seq) {
   const bool due = odometry_->pendingKeyframeDue() <= next_seq;
   const bool ready = keyframe_detection_.wait_for(std::chrono::seconds(0)) == std::future_status::ready;
   if (!due && !ready) return -1;
-  if (!ready && postponed_streak_ < opt_.keyframe_postpone && odometry_->postponeKeyframe()) {
-    // Due but still running: this frame is tracked against the current keyframe instead.
-    ++postponed_streak_;
-    ++counters_.keyframes_postponed;
-    return -1;
-  }
-  postponed_streak_ = 0;
   const auto t0 = Clock::now();
   try {
     odometry_->provideKeyframe(keyframe_detection_.get());

@@ -51,7 +51,6 @@ struct RunCounters {
   uint64_t discarded_at_stop = 0;  ///< frames still queued when a stop was requested
   uint64_t params_applied = 0;     ///< pending parameter sets applied between frames
   uint64_t params_rejected = 0;    ///< pending parameter sets that failed validation
-  uint64_t keyframes_postponed = 0;  ///< frames tracked against the old keyframe because the new one's job was still running
 };
 
 /// Receives every result; all calls come from one thread at a time (see the header comment).
@@ -89,12 +88,6 @@ struct RuntimeOptions {
   bool realtime = false;           ///< pace replay at the recorded utime rate (live sources never paced)
   OverflowPolicy overflow = OverflowPolicy::kAuto;
   uint64_t max_frames = 0;         ///< stop capture after this many source items (0 = all)
-  /// Frames a keyframe's adoption may slip while its job (AKAZE, anchoring) is still running on
-  /// the second core: those frames are tracked against the current keyframe instead of waiting
-  /// (Odometry::postponeKeyframe), and the frame after them waits. 0 = always wait: the
-  /// trajectory is then the same on every run (measured: slipping costs accuracy on fast
-  /// rotation, core/README_vo.md).
-  int keyframe_postpone = 0;
 };
 
 /// Per-frame timing on the VO thread, milliseconds.
@@ -194,7 +187,6 @@ class Runtime {
   std::vector<TuningEvent> events_;
   RunCounters counters_;  // VO thread
   std::future<std::shared_ptr<const Odometry::PreparedKeyframe>> keyframe_detection_;  // VO thread: the waiting keyframe's job
-  int postponed_streak_ = 0;    // VO thread: frames the waiting keyframe has slipped so far
   bool ran_ = false;
 };
 

@@ -282,10 +282,7 @@ std::vector<WindowFrame> windowFrames(const Scenario& sc, int from, int to, cons
     f.seq = r.seq;
     f.utime = r.utime;
     f.detection = vo.lastDetection();
-    f.akaze_octaves = live.akaze_octaves;
-    f.akaze_sublevels = live.akaze_sublevels;
-    f.akaze_diffusivity = live.akaze_diffusivity;
-    f.akaze_decimate = live.akaze_decimate;
+    f.akaze = akazeKey(live);
     if (keep_raw) f.frame = std::make_shared<const Frame>(sc.frames[i]);
     f.status = r.status;
     f.survivors = r.survivors();
