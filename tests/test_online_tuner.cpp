@@ -107,7 +107,7 @@ VoParams testParams() {
   VoParams p;  // the keyframe method at its default tau_a
   p.min_depth_m = 0.3;
   // Detection on every frame: these tests follow the live detections into the window. The
-  // optical-flow path (frames the live VO did not detect) has its own test at the end.
+  // optical-flow path (frames the live VO did not detect stay out of a job) has its own test at the end.
   p.track_flow = 0;
   return p;
 }
@@ -276,7 +276,7 @@ TEST_CASE("strongest() keeps the k best responses as a fresh set", "[online]") {
   CHECK(strongest(all, all->size()) == all);
 }
 
-TEST_CASE("A job seeds particle 0 with the off-line best, then the bests of earlier jobs, most recent first", "[online]") {
+TEST_CASE("A job seeds particle 0 with the off-line best, particle 1 with the floor, then the bests of earlier jobs, most recent first", "[online]") {
   DirectLoop L;
   L.stream.contrast = L.stream.low;
   L.opt.trigger_survivors = 100000;  // every tracked frame triggers
@@ -301,14 +301,16 @@ TEST_CASE("A job seeds particle 0 with the off-line best, then the bests of earl
     REQUIRE(static_cast<int>(j.initial_swarm.size()) == L.opt.particles);
     CHECK(j.initial_swarm[0].tau_a == Approx(L.offline.tau_a).epsilon(1e-9));  // particle 0
   }
-  // Job 1: particle 0 off-line, then b (most recent), then a; the rest random.
-  CHECK(jobs[0].initial_swarm[1].tau_a == Approx(b.tau_a).epsilon(1e-9));
-  CHECK(jobs[0].initial_swarm[2].tau_a == Approx(a.tau_a).epsilon(1e-9));
+  // Job 1: particle 0 off-line, the bottom of the box, then b (most recent), then a; the rest random.
+  const double floor_tau = L.opt.tau_lo;  // the window's detection floor is tau_lo here
+  CHECK(jobs[0].initial_swarm[1].tau_a == Approx(floor_tau).epsilon(1e-9));
+  CHECK(jobs[0].initial_swarm[2].tau_a == Approx(b.tau_a).epsilon(1e-9));
+  CHECK(jobs[0].initial_swarm[3].tau_a == Approx(a.tau_a).epsilon(1e-9));
   CHECK(jobs[0].seeds_reused == 1);  // the off-line best is in force: scored once, reused
-  // Job 2: job 1's best comes right after particle 0, then b, then a (a seed equal to one
-  // before it is not repeated: job 1 may have found b itself).
-  std::vector<double> expect{jobs[0].theta_new.tau_a};
-  for (double t : {b.tau_a, a.tau_a})
+  // Job 2: the floor, then job 1's best, then b, then a (a seed equal to one before it is not
+  // repeated: job 1 may have found the floor or b itself).
+  std::vector<double> expect{floor_tau};
+  for (double t : {jobs[0].theta_new.tau_a, b.tau_a, a.tau_a})
     if (std::none_of(expect.begin(), expect.end(), [&](double e) { return std::abs(e - t) <= 1e-9 * t; })) expect.push_back(t);
   INFO("job 1's best tau_a " << jobs[0].theta_new.tau_a);
   for (size_t k = 0; k < expect.size(); ++k) CHECK(jobs[1].initial_swarm[k + 1].tau_a == Approx(expect[k]).epsilon(1e-9));
@@ -555,6 +557,7 @@ TEST_CASE("The cooldown counts stream time from the end of the last job", "[onli
   DirectLoop L;
   L.stream.contrast = L.stream.low;
   L.opt.cooldown_s = 0.3;  // 9 frames at 30 Hz
+  L.opt.trigger_survivors = 100000;  // every tracked frame triggers, whatever a job applied
   L.start();
   for (int i = 0; i < 30; ++i) {
     L.step(i);
@@ -711,29 +714,39 @@ TEST_CASE("When the scene is rich again, a restore check brings back the off-lin
   CHECK(L.tuner->counters().restore_checks >= 1);
 }
 
-TEST_CASE("Frames the live VO tracked by optical flow enter the window and are detected by the job", "[online]") {
+TEST_CASE("A tuning job scores only the frames the live VO detected, and waits for enough of them", "[online]") {
+  // Optical flow on every frame; a frame whose flow keeps fewer than flow_min_inliers inliers
+  // is checked by a detection (on this stream: the low-texture frames from frame 10 on).
   DirectLoop L;
   L.offline.track_flow = 1;
+  L.offline.flow_min_inliers = 300;
+  L.stream.dark_from = 10;
   L.opt.trigger_survivors = 100000;  // every tracked frame triggers
+  L.opt.restore = false;
   L.start();
   int undetected = 0;
-  for (int i = 0; i < 10; ++i) {
+  std::vector<uint64_t> detected;
+  for (int i = 0; i < 40; ++i) {
     L.step(i);
-    undetected += L.vo->lastDetection() == nullptr;
+    if (L.vo->lastDetection()) detected.push_back(static_cast<uint64_t>(i));
+    else ++undetected;
+    L.waitIdle();
   }
-  L.waitIdle();
   L.tuner->shutdown();
   REQUIRE(undetected > 0);  // the live VO skipped detection on tracked frames
-  const auto jobs = L.tuner->jobs();
-  REQUIRE(!jobs.empty());
-  bool evaluated = false;
-  for (const auto& j : jobs) {
+  const auto c = L.tuner->counters();
+  CHECK(c.skipped_window > 0);  // triggers whose window held fewer than min_window detected frames
+  INFO("detected frames: " << detected.size() << ", jobs: " << c.launched);
+  CHECK(c.launched > 0);
+  for (const auto& j : L.tuner->jobs()) {
     INFO("job " << j.job_id << ": " << j.window_frames << " frames, " << j.evaluations << " evaluations, " << j.message);
     CHECK_FALSE(j.aborted);
-    if (!j.restore && j.evaluations > 0 && std::isfinite(j.fitness_before)) {
-      evaluated = true;
-      CHECK(j.redetections > 0);  // the job detected the frames the VO tracked
-    }
+    CHECK(j.window_frames >= L.opt.min_window);
+    CHECK(j.redetections == 0);  // nothing detected by the job: every window frame had its live detection
+    // The window's frames are all detected frames, within the last `window` frames of the trigger.
+    CHECK(std::count_if(detected.begin(), detected.end(), [&](uint64_t s) {
+            return s >= j.window_first_seq && s <= j.window_last_seq;
+          }) == j.window_frames);
+    CHECK(j.trigger_seq - j.window_first_seq < static_cast<uint64_t>(L.opt.window));
   }
-  CHECK(evaluated);
 }

@@ -75,6 +75,9 @@ class JobObjective : public BatchObjective {
       : ev_(ev), space_(space), base_(base), pool_(pool), end_(search_end), cancel_(cancel), passed_(std::move(passed)),
         est_ms_(first_estimate_ms), detect_ms_(detect_ms_per_frame), nice_(nice), cpu_(cpu) {}
 
+  /// Called after each scored candidate (on the thread that scored it; may run concurrently).
+  std::function<void(const Eigen::VectorXd& x, const WindowScore& s)> on_scored;
+
   std::vector<Evaluation> evaluate(const std::vector<Eigen::VectorXd>& xs, const Deadline& deadline) override {
     std::vector<Evaluation> out(xs.size());
     for (size_t i = 0; i < xs.size(); ++i) out[i].x = xs[i];
@@ -148,6 +151,7 @@ class JobObjective : public BatchObjective {
       WindowScore s = ev_.score(p);
       e.fitness = std::isnan(s.fitness) ? kInf : s.fitness;
       if (!std::isfinite(e.fitness)) e.error = s.error.empty() ? "fitness not finite" : s.error;
+      if (on_scored && std::isfinite(e.fitness)) on_scored(e.x, s);
       std::lock_guard<std::mutex> lk(mu_);
       if (s.fitness < best_.fitness) best_ = std::move(s);
     } catch (const std::exception& ex) {
@@ -374,6 +378,15 @@ std::vector<Seed> OnlineTuner::buildSeeds(const SearchSpace& space, const VoPara
     taken.push_back(q);
   };
   add(offline_best_);  // particle 0, always
+  // Particle 1: the bottom of the tau_A box (the other dimensions as in force). A shortage of
+  // keypoints is what launches a job, and the lowest threshold is the candidate most likely to
+  // recover them; a job whose budget holds only a few evaluations (the window's optical-flow
+  // frames to detect first) then still scores it.
+  if (opt_.particles > 1) {
+    VoParams floor = in_force;
+    floor.tau_a = space.dimensions()[0].lo;
+    add(floor);
+  }
   const int room = std::min(opt_.max_previous_bests, opt_.particles - 1);
   for (const VoParams& p : prev) {
     if (static_cast<int>(seeds.size()) - 1 >= room) break;
@@ -479,10 +492,6 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
       ++counters_.skipped_cooldown;
       return;
     }
-    if (window_.size() < static_cast<size_t>(opt_.min_window)) {
-      ++counters_.skipped_window;
-      return;
-    }
   }
   Job job;
   job.id = next_job_id_;
@@ -502,6 +511,20 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   }
   lk.unlock();
   job.window = window_.snapshot();
+  if (!restore) {
+    // A tuning job scores the frames the live VO detected (keyframes, and the frames whose flow
+    // failed, which are the short ones): tau_A acts only through a detection, and the frames
+    // the VO tracked by optical flow would have to be detected by the job first, at the floor,
+    // 30-60 ms each beside a VO that keeps both cores busy. Until min_window such frames are in
+    // the window the trigger waits (the next short frame adds one).
+    job.window.erase(std::remove_if(job.window.begin(), job.window.end(), [](const WindowFrame& f) { return !f.detection; }),
+                     job.window.end());
+    if (job.window.size() < static_cast<size_t>(opt_.min_window)) {
+      lk.lock();
+      ++counters_.skipped_window;
+      return;
+    }
+  }
   running_.store(true);
   auto shared_job = std::make_shared<Job>(std::move(job));
   if (!job_pool_->trySubmit([this, shared_job] { runJob(*shared_job); })) {
@@ -648,6 +671,8 @@ void OnlineTuner::runJob(const Job& job) {
     for (const auto& sd : pso.common.seeds) rec.seeds_reused += sd.fitness.has_value();
     double published_best = f_before;
     std::optional<VoParams> early_theta;  // handed over during the search
+    std::mutex early_mu;                  // the hand-over state above, shared with the scoring threads
+    int scored = 0;                       // candidates scored so far
     // The apply rule: beat the parameters in force by min_gain and, for the self-supervised
     // fitness, recover keypoints on the demanding frames (shortfall down by min_shortfall_gain).
     auto passesApplyRule = [this](double best, const WindowScore& best_s, double before, const WindowScore& before_s) {
@@ -655,7 +680,31 @@ void OnlineTuner::runJob(const Job& job) {
       if (opt_.fitness.kind != WindowFitness::kSelfSupervised || !std::isfinite(before)) return true;
       return best_s.shortfall <= before_s.shortfall - opt_.min_shortfall_gain;
     };
+    // Early hand-over: the first candidate that passes the rule goes to the VO as soon as it is
+    // scored, not at the end of its PSO iteration (a slow job may never finish one), while the
+    // shortage is still on (the latest frame short too): a job triggered by a few blurred frames
+    // that the VO has since left behind waits, and ends when the shortage has passed.
+    objective.on_scored = [&](const Eigen::VectorXd& x, const WindowScore& sc) {
+      std::lock_guard<std::mutex> lk(early_mu);
+      ++scored;
+      if (!opt_.apply_early || !opt_.apply || rec.handovers > 0 || cancel_.load() || rich_streak_.load() > 0 ||
+          !passesApplyRule(sc.fitness, sc, f_before, s_before))
+        return;
+      const VoParams theta = space.apply(base, x);
+      if (!validate(theta).empty()) return;
+      early_theta = theta;
+      handOver(job, rec, theta);
+      rec.early_evaluations = scored;
+      published_best = sc.fitness;
+      TuningEvent nb = eventBase(job, TuningEvent::Kind::kNewBest, theta);
+      nb.evaluations = scored;
+      nb.fitness_before = f_before;
+      nb.fitness_after = sc.fitness;
+      nb.message = "candidate " + std::to_string(scored) + "; handed to the VO at once (the search goes on)";
+      publish_(nb);
+    };
     pso.common.on_iteration = [&](const IterationInfo& info) {
+      std::lock_guard<std::mutex> lk(early_mu);
       if (info.iteration == 0 && info.population)
         for (const auto& x : *info.population) rec.initial_swarm.push_back(space.apply(base, x));
       if (info.best_fitness < published_best) {
@@ -665,17 +714,6 @@ void OnlineTuner::runJob(const Job& job) {
         nb.fitness_before = f_before;
         nb.fitness_after = info.best_fitness;
         nb.message = "iteration " + std::to_string(info.iteration);
-        if (opt_.apply_early && opt_.apply && rec.handovers == 0 && !cancel_.load() && !passed() &&
-            passesApplyRule(info.best_fitness, objective.bestScore(), f_before, s_before)) {
-          early_theta = space.apply(base, info.best_x);
-          if (validate(*early_theta).empty()) {
-            handOver(job, rec, *early_theta);
-            rec.early_evaluations = info.evaluations;
-            nb.message += "; handed to the VO at once (the search goes on)";
-          } else {
-            early_theta.reset();
-          }
-        }
         publish_(nb);
       }
       return !cancel_.load() && !passed();

@@ -6,7 +6,8 @@
 #   replay    as fast as it goes (no pacing): throughput, frames/s, and the VO's median ms/frame
 #   paced     --realtime (the recorded 30 Hz): frames dropped, latency capture -> pose published
 #   online    --realtime --online: the same with the on-line tuner running
-# and prints median [min-max] over the repetitions. Then one long synthetic run (default 3000
+# and prints median [min-max] over the repetitions (a synthetic source is rendered to a folder
+# first and replayed from it, see render()). Then one long synthetic run (default 3000
 # frames) sampled every second for the process's RSS: peak and growth (MiB per 1000 frames, a
 # least-squares slope over the second half of the run).
 #
@@ -46,11 +47,22 @@ fi
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
+# A synthetic source is rendered to a TUM folder first and replayed from there: rendering on the
+# fly runs in the capture thread and takes CPU from the VO on a 2-core machine (17 vs 11 ms per
+# frame on synth:textured), so the timing would be the renderer's as much as the odometry's.
+render() {
+  local name=${1#synth:} dir=$tmp/render-${1#synth:}
+  if [ ! -d "$dir" ]; then
+    "$bin" synth --scenario "$name" --out "$dir" --frames "$synth_frames" --quiet >&2 ||
+      { echo "bench_speed: rgbdvo synth --scenario $name failed" >&2; exit 1; }
+  fi
+  echo "tum:$dir"
+}
+
 # One run; prints "throughput median_ms dropped lat_med lat_p99 processed".
 one() {
   local src=$1; shift
   local extra=("${params[@]}")
-  case "$src" in synth:*) extra+=(--frames "$synth_frames") ;; esac
   local out
   if ! out=$("$bin" run --source "$src" "${extra[@]}" --trajectory "$tmp/t.txt" "$@" 2>&1); then
     echo "bench_speed: rgbdvo run --source $src $* failed:" >&2
@@ -78,10 +90,12 @@ echo "|---|---|---|---|---|---|---|"
 IFS=, read -r -a srcs <<<"$sources"
 for src in "${srcs[@]}"; do
   : >"$tmp/replay"; : >"$tmp/paced"; : >"$tmp/online"
+  run_src=$src
+  case "$src" in synth:*) run_src=$(render "$src") ;; esac
   for ((k = 1; k <= reps; ++k)); do
-    one "$src" >>"$tmp/replay"
-    one "$src" --realtime >>"$tmp/paced"
-    one "$src" --realtime --online >>"$tmp/online"
+    one "$run_src" >>"$tmp/replay"
+    one "$run_src" --realtime >>"$tmp/paced"
+    one "$run_src" --realtime --online >>"$tmp/online"
     echo "[bench_speed] $src rep $k/$reps" >&2
   done
   for mode in replay paced online; do
@@ -93,7 +107,7 @@ for src in "${srcs[@]}"; do
 done
 
 echo
-echo "## Memory over a ${long_frames}-frame synth:textured run (replay, RSS sampled every second)"
+echo "## Memory over a ${long_frames}-frame synth:textured run (rendered on the fly, no pacing; RSS sampled every second)"
 "$bin" run --source synth:textured --frames "$long_frames" "${params[@]}" --trajectory "$tmp/long.txt" --stats "$tmp/long.csv" >"$tmp/long.out" 2>&1 &
 pid=$!
 t0=$(date +%s.%N)
