@@ -21,7 +21,7 @@ lcm:
 online_tuner:
   enabled: false
   trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops
-  window: 10                    # recent frames a job evaluates on
+  window: 10                    # recent frames a job evaluates on (those the VO detected)
   budget_ms: 1000               # a job's time budget; the best found by then is applied
   apply_early: true             # hand the first improving best to the VO at once, then refine it
   passed_frames: 5              # a job ends, applying nothing, once this many frames in a row since its

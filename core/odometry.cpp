@@ -116,6 +116,12 @@ FrameResult Odometry::process(const Frame& f) {
   return r;
 }
 
+VoParams Odometry::keyframeDetectionParams() const {
+  VoParams det = params_;
+  det.detect_floor_tau = 0;
+  return det;
+}
+
 VoParams Odometry::detectionParams() const {
   VoParams det = params_;
   if (params_.detect_floor_tau > 0 && params_.detect_floor_tau < params_.tau_a) det.tau_a = params_.detect_floor_tau;
@@ -626,10 +632,14 @@ std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(cons
   if (pk.f.has_detection) {
     f = pk.f;
   } else {
-    out->all = detectFloor(pk.frame);
-    out->detected_with = detectionParams();
+    // At tau_a itself, not at detect_floor_tau: a keyframe's detection serves the odometry only
+    // (the on-line tuner scores the frames process() detects), and the floor would triple the
+    // keypoints a keyframe job describes and lifts.
+    ++detections_;
+    out->detected_with = keyframeDetectionParams();
+    out->all = std::make_shared<const FrameFeatures>(extractFeatures(pk.frame, cam_, out->detected_with));
     out->detected = true;
-    f = selectForParams(*out->all);
+    f = *out->all;
     out->times.detect += out->all->detect_ms;
     out->times.depth += out->all->depth_ms;
   }
@@ -707,11 +717,14 @@ void Odometry::adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred)
   std::vector<cv::Mat> pyramid = std::move(pk.pyramid);
   if (!prep || prep->seq != pk.f.seq || prep->params_version != params_version_) {
     pk.params_version = params_version_;
-    if (prep && prep->seq == pk.f.seq && prep->all && prep->detected_with.tau_a == detectionParams().tau_a &&
-        sameDetection(prep->detected_with, detectionParams())) {
-      // Parameters changed while the job ran, not the detection: select and anchor again.
+    if (prep && prep->seq == pk.f.seq && prep->all && prep->detected_with.tau_a <= params_.tau_a &&
+        sameDetection(prep->detected_with, keyframeDetectionParams())) {
+      // Parameters changed while the job ran, and its detection (at a threshold no higher than
+      // the new tau_a, same AKAZE settings) serves them: select and anchor again.
       const double detect_ms = prep->times.detect, depth_ms = prep->times.depth;
-      pk.f = selectForParams(*prep->all);
+      pk.f = prep->detected_with.tau_a < params_.tau_a ? selectByResponse(*prep->all, params_.tau_a) : *prep->all;
+      pk.f.detect_ms = prep->all->detect_ms;
+      pk.f.depth_ms = prep->all->depth_ms;
       prep = prepareKeyframe(pk);
       r->times.detect += detect_ms;
       r->times.depth += depth_ms;

@@ -138,6 +138,8 @@ class Odometry {
   uint64_t pendingKeyframeDue() const;
   /// The parameters a detection is made with (tau_a at detect_floor_tau when that is set).
   VoParams detectionParams() const;
+  /// The parameters a keyframe job detects with: tau_a itself (the floor is for process()).
+  VoParams keyframeDetectionParams() const;
   /// Ignored unless it is the result of the waiting keyframe's job (a refused or late result
   /// costs only time: the due frame runs the job itself). A result made under parameters that
   /// have changed since serves only with its detection, when the new parameters detect the same

@@ -11,10 +11,10 @@
 /// shut down (final). At most one job exists at a time: a trigger while one runs, or before the
 /// cooldown since the last one ended has passed, is counted and ignored.
 ///
-/// A job: (1) STARTED event; (2) scores the parameters in force on the window (fitness_before);
-/// (3) PSO over the box with seeds: particle 0 = the off-line best (the parameters the run
-/// started with), particles 1.. = the bests of earlier jobs (most recent first, distinct), the
-/// rest random; a seed equal to the parameters in force reuses fitness_before instead of being
+/// A job: (1) STARTED event; (2) scores the parameters in force on the window's frames with a
+/// live detection (fitness_before); (3) PSO over the box with seeds: particle 0 = the off-line
+/// best (the parameters the run started with), particle 1 = the bottom of the tau_A box,
+/// particles 2.. = the bests of earlier jobs (most recent first, distinct), the rest random; a seed equal to the parameters in force reuses fitness_before instead of being
 /// evaluated again (Seed::fitness); NEW_BEST events as the best improves; (4) at the deadline
 /// (trigger time + budget, minus the time one VO frame and one candidate take, so the swap lands
 /// within the budget) or when the PSO stops, the best found is applied through `apply` if it
@@ -65,7 +65,7 @@ const char* knobParam(SecondKnob k);
 struct OnlineTunerOptions {
   int trigger_survivors = 50;   ///< a frame with fewer survivors of both RANSAC loops triggers (paper: 50)
   int window = 10;              ///< frames kept for a job (>= 2)
-  int min_window = 4;           ///< a job needs at least this many frames in the window (>= 2)
+  int min_window = 4;           ///< a tuning job needs at least this many frames with a live detection in the window (>= 2)
   double budget_ms = 1000;      ///< trigger to applied, milliseconds (> 0)
   /// No trigger is taken until this long after the last job ended, seconds of stream time (frame
   /// utimes: the wall clock for a live camera; for a replay, recorded time, so the frames
@@ -103,9 +103,9 @@ struct OnlineTunerOptions {
   /// false = dry run: jobs run and publish their events, but nothing is handed to the VO (to
   /// watch what the tuner would do, and to measure its load on unchanged parameters).
   bool apply = true;
-  /// Hand the incumbent best to the VO as soon as a PSO iteration yields one that passes the
-  /// apply rule (min_gain and, for the self-supervised fitness, min_shortfall_gain), then go on
-  /// searching; at the end the final best replaces it when it differs. Every frame the job
+  /// Hand a candidate to the VO as soon as it is scored and passes the apply rule (min_gain and,
+  /// for the self-supervised fitness, min_shortfall_gain) while the latest frame is still short
+  /// of trigger_survivors, then go on searching; at the end the final best replaces it when it differs. Every frame the job
   /// spends on the old parameters is a frame tracked on too few keypoints: on the darkened fr1_xyz
   /// frames, applying after ~70 ms instead of ~250 ms took the ATE from 0.083 to 0.028 m
   /// (README_online.md). false = apply once, at the end of the job.
@@ -233,7 +233,7 @@ class OnlineTuner {
   /// Adds a best from elsewhere (e.g. an earlier run) as the most recent earlier best: it seeds
   /// the next jobs' particles after particle 0. Throws std::invalid_argument when invalid.
   void addPreviousBest(const VoParams& p);
-  /// Seeds of a job (exposed for tests): particle 0 = off-line best, then earlier bests, each
+  /// Seeds of a job (exposed for tests): particle 0 = off-line best, the box's floor, then earlier bests, each
   /// with Seed::fitness = `fitness_in_force` when it equals `in_force` on the searched dims.
   std::vector<Seed> buildSeeds(const SearchSpace& space, const VoParams& in_force, double fitness_in_force) const;
 
