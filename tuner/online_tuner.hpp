@@ -138,7 +138,8 @@ struct OnlineTunerOptions {
 std::pair<int, int> defaultKnobBox(SecondKnob k);
 
 /// Parameters for the live VO when the on-line tuner is on: `p` with detect_floor_tau set to the
-/// bottom of the tuner's tau box, so every frame's detection can serve any candidate tau_A.
+/// bottom of the tuner's tau box, so every detection process() makes (the frames a tuning job
+/// scores) can serve any candidate tau_A; keyframe jobs detect at tau_A itself.
 VoParams withDetectionFloor(const VoParams& p, const OnlineTunerOptions& opt);
 
 /// What one job did (for the benchmark and tests).
