@@ -40,6 +40,12 @@ foreach(src ${RGBDVO_TEST_SOURCES})
 endforeach()
 add_test(NAME test_names_unsplit
   COMMAND ${CMAKE_COMMAND} "-DEXES=${RGBDVO_TEST_EXES}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.cmake)
+# README.md's architecture diagram must have every #include "folder/..." and target_link_libraries
+# edge between the parts, and no arrow the code has dropped (tools/check_arch.py).
+find_program(RGBDVO_PYTHON3 python3)
+if(RGBDVO_PYTHON3)
+  add_test(NAME architecture_diagram COMMAND ${RGBDVO_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_arch.py ${PROJECT_SOURCE_DIR})
+endif()
 
 # Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here; downstream/ is a
 # separate project, configured by its check script.
