@@ -124,7 +124,52 @@ bool sameDetection(const VoParams& a, const VoParams& b, std::string* why, const
            differ("akaze_diffusivity", a.akaze_diffusivity, b.akaze_diffusivity) ||
            differ("akaze_decimate", a.akaze_decimate, b.akaze_decimate) ||
            differ("min_depth_m", a.min_depth_m, b.min_depth_m) || differ("max_depth_m", a.max_depth_m, b.max_depth_m) ||
-           differ("max_depth_step_m", a.max_depth_step_m, b.max_depth_step_m));
+           differ("max_depth_step_m", a.max_depth_step_m, b.max_depth_step_m) ||
+           differ("grey_min_contrast", a.grey_min_contrast, b.grey_min_contrast) || differ("method", a.method, b.method));
+}
+
+double greyContrast(const cv::Mat& grey, double* low) {
+  // Percentiles over every 4th pixel of every 4th row: 1/16 of the image is plenty for them.
+  int hist[256] = {0};
+  int n = 0;
+  for (int v = 0; v < grey.rows; v += 4) {
+    const uint8_t* row = grey.ptr<uint8_t>(v);
+    for (int u = 0; u < grey.cols; u += 4, ++n) ++hist[row[u]];
+  }
+  if (n == 0) {
+    if (low) *low = 0;
+    return 0;
+  }
+  const int lo_count = n / 100, hi_count = n - n / 100;
+  int acc = 0, lo = 0, hi = 255;
+  bool lo_set = false;
+  for (int g = 0; g < 256; ++g) {
+    acc += hist[g];
+    if (!lo_set && acc > lo_count) {
+      lo = g;
+      lo_set = true;
+    }
+    if (acc >= hi_count) {
+      hi = g;
+      break;
+    }
+  }
+  if (low) *low = lo;
+  return std::max(0, hi - lo);
+}
+
+double normaliseContrast(cv::Mat* grey, double min_contrast) {
+  if (!(min_contrast > 0) || grey->empty() || grey->type() != CV_8UC1) return 1.0;
+  double low = 0;
+  const double spread = greyContrast(*grey, &low);
+  if (spread >= min_contrast) return 1.0;
+  // A black or flat image has nothing to stretch: the gain is bounded so that sensor noise is
+  // not blown up into texture.
+  const double gain = std::min(kMaxContrastGain, min_contrast / std::max(spread, 1.0));
+  cv::Mat out;
+  grey->convertTo(out, CV_8U, gain, low * (1.0 - gain));
+  *grey = out;
+  return gain;
 }
 
 FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const VoParams& p) {
@@ -138,6 +183,7 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
   auto t0 = Clock::now();
   cv::Mat gray;
   cv::cvtColor(f.rgb, gray, cv::COLOR_BGR2GRAY);
+  if (p.vo_method() == VoMethod::kKeyframe) normaliseContrast(&gray, p.grey_min_contrast);
   out.grey = gray;
   auto akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, static_cast<float>(p.tau_a), p.akaze_octaves,
                                  p.akaze_sublevels, static_cast<cv::KAZE::DiffusivityType>(p.akaze_diffusivity));

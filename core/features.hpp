@@ -52,6 +52,19 @@ FrameFeatures extractFeatures(const Frame& f, const CameraIntrinsics& cam, const
 /// given, gets the first parameter that differs ("name = b's value differs from a's (a_label)").
 bool sameDetection(const VoParams& a, const VoParams& b, std::string* why = nullptr, const char* a_label = "the detection's");
 
+/// The spread between the 1st and 99th percentiles of a CV_8UC1 image's intensities (grey
+/// levels); `low`, when given, gets the 1st percentile.
+double greyContrast(const cv::Mat& grey, double* low = nullptr);
+/// Largest gain normaliseContrast applies.
+constexpr double kMaxContrastGain = 8.0;
+/// When the image's contrast (greyContrast) is below `min_contrast` (> 0), replaces `grey` by a
+/// new image stretched about its 1st percentile by min_contrast / contrast (at most
+/// kMaxContrastGain) and returns the gain; otherwise leaves it (pixels shared) and returns 1.
+/// Detection then depends little on the light level: AKAZE's threshold is an absolute response,
+/// which falls with the square of the image's gain. The keyframe method applies it before AKAZE
+/// (extractFeatures) and optical flow.
+double normaliseContrast(cv::Mat* grey, double min_contrast);
+
 /// Pixels (raw, distorted image coordinates) with valid depth under the same rule, back-projected:
 /// `keep` gets the indices into `px` that passed, `points` their camera-frame points.
 void liftWithDepth(const std::vector<cv::Point2f>& px, const cv::Mat& depth, const CameraIntrinsics& cam, const VoParams& p,

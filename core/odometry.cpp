@@ -1,12 +1,15 @@
 #include "core/odometry.hpp"
 
+#include "core/depth_icp.hpp"
 #include "core/kabsch.hpp"
 #include "core/robust_motion.hpp"
 
+#include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
 #include <chrono>
+#include <cstring>
 #include <sstream>
 #include <stdexcept>
 
@@ -27,8 +30,18 @@ const char* toString(VoStatus s) {
     case VoStatus::kInsufficientMatches: return "INSUFFICIENT_MATCHES";
     case VoStatus::kRansacFailed: return "RANSAC_FAILED";
     case VoStatus::kBadFrame: return "BAD_FRAME";
+    case VoStatus::kRepeatedFrame: return "REPEATED_FRAME";
   }
   return "UNKNOWN";
+}
+
+const char* toString(MotionSource s) {
+  switch (s) {
+    case MotionSource::kFeatures: return "features";
+    case MotionSource::kDepth: return "depth";
+    case MotionSource::kImage: return "image";
+  }
+  return "unknown";
 }
 
 Eigen::Isometry3d orthonormalised(const Eigen::Isometry3d& T) {
@@ -44,6 +57,44 @@ uint64_t frameSeed(uint64_t seed, uint64_t seq) {
   z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
   return z ^ (z >> 31);
 }
+
+struct Odometry::DepthEstimate {
+  bool ok = false;
+  DepthIcpResult icp;
+  Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
+  std::shared_ptr<const DepthPyramid> cur_pyramid;
+};
+
+namespace {
+// Depth ICP settings of the keyframe method's fallback (core/depth_icp.hpp), from its parameters.
+DepthIcpOptions depthIcpOptions(const VoParams& p) {
+  DepthIcpOptions o;
+  o.min_depth_m = p.min_depth_m;
+  o.max_depth_m = p.max_depth_m;
+  return o;
+}
+// PnP fallback (frames without depth): RANSAC iterations, reprojection bound, pixels, and the
+// tracks that must agree (at least this many, and this fraction of them).
+constexpr int kPnpIterations = 100;
+constexpr float kPnpReprojectionPx = 2.0f;
+constexpr int kPnpMinInliers = 15;
+constexpr double kPnpMinInlierRatio = 0.5;
+// A depth-only estimate leaving more directions to the prior than this fails the frame.
+constexpr int kMaxWeakDirections = 3;
+// A depth-only frame becomes the depth reference when its overlap with the current one falls
+// below this fraction, or the reference is this many frames old.
+constexpr double kDepthRefMinOverlap = 0.6;
+constexpr uint64_t kDepthRefMaxAge = 15;
+
+bool sameImage(const cv::Mat& a, const cv::Mat& b) {
+  if (a.empty() || b.empty() || a.size() != b.size() || a.type() != b.type()) return false;
+  if (a.data == b.data) return true;
+  const size_t row = a.cols * a.elemSize();
+  for (int v = 0; v < a.rows; ++v)
+    if (std::memcmp(a.ptr(v), b.ptr(v), row) != 0) return false;
+  return true;
+}
+}  // namespace
 
 Odometry::Odometry(const CameraIntrinsics& cam, const VoParams& params) : cam_(cam), params_(params) {
   if (std::string e = cam.validate(); !e.empty()) throw std::invalid_argument(e);
@@ -76,6 +127,10 @@ void Odometry::reset() {
   provided_.reset();
   last_utime_ = 0;
   map_.clear();
+  last_grey_.release();
+  last_depth_.release();
+  last_seq_ = 0;
+  depth_ref_.reset();
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -106,6 +161,7 @@ FrameResult Odometry::process(const Frame& f) {
     cur.has_detection = false;
     const auto tg = Clock::now();
     cv::cvtColor(f.rgb, cur.grey, cv::COLOR_BGR2GRAY);
+    normaliseContrast(&cur.grey, params_.grey_min_contrast);
     r.times.detect = msSince(tg);
     r = processImpl(std::move(cur), r.times.detect, &f);
     r.times.total = msSince(t0);
@@ -410,7 +466,8 @@ void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const
 }
 
 FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
-                                  std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid) const {
+                                  std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid,
+                                  std::vector<std::pair<int, cv::Point2f>>* tracks2d) const {
   const VoParams& p = params_;
   const cv::Size win(p.flow_window_px, p.flow_window_px);
   if (kf.pyramid.empty()) cv::buildOpticalFlowPyramid(kf.f.grey, kf.pyramid, win, p.flow_levels);
@@ -456,6 +513,11 @@ FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const
       px.push_back(to[i]);
       index.push_back(i);
     }
+  if (tracks2d) {
+    tracks2d->clear();
+    tracks2d->reserve(px.size());
+    for (size_t j = 0; j < px.size(); ++j) tracks2d->emplace_back(index[j], px[j]);
+  }
 
   FrameFeatures out = cur.sameFrame();
   out.tau_a = kf.f.tau_a;
@@ -687,6 +749,7 @@ void Odometry::adoptKeyframe(Reference k, MapRefs map, const Eigen::Isometry3d& 
     T_world_last_ = orthonormalised(D * T_world_last_);
     T_world_prev_ = orthonormalised(D * T_world_prev_);
     if (T_world_pred) *T_world_pred = orthonormalised(D * *T_world_pred);
+    if (depth_ref_) depth_ref_->T_world = orthonormalised(D * depth_ref_->T_world);
   }
   kf_ = std::move(k);
 }
@@ -705,6 +768,7 @@ void Odometry::startAtFirstKeyframe() {
   prev_ = kf_;
   T_world_prev_ = kf_->T_world;
   prev_utime_ = kf_->f.utime;
+  if (params_.depth_icp) depth_ref_ = DepthRef{kf_->f.seq, kf_->f.depth, kf_->T_world, nullptr};
 }
 
 void Odometry::adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred) {
@@ -748,6 +812,80 @@ void Odometry::adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred)
   }
 }
 
+bool Odometry::estimatePnp(const Reference& kf, const std::vector<std::pair<int, cv::Point2f>>& tracks,
+                           const Eigen::Isometry3d& T_kf_cur_prior, Eigen::Isometry3d* T_kf_cur, int* inliers,
+                           std::string* why) const {
+  *inliers = 0;
+  if (static_cast<int>(tracks.size()) < kPnpMinInliers) {
+    *why = "PnP: " + std::to_string(tracks.size()) + " tracks, need " + std::to_string(kPnpMinInliers);
+    return false;
+  }
+  std::vector<cv::Point3f> obj;
+  std::vector<cv::Point2f> img;
+  obj.reserve(tracks.size());
+  img.reserve(tracks.size());
+  for (const auto& [i, px] : tracks) {
+    const Eigen::Vector3d& q = kf.f.points[i];
+    obj.emplace_back(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z()));
+    img.push_back(px);
+  }
+  const cv::Matx33d K(cam_.fx, 0, cam_.cx, 0, cam_.fy, cam_.cy, 0, 0, 1);
+  std::vector<double> dist;
+  if (cam_.hasDistortion()) dist.assign(cam_.distortion.begin(), cam_.distortion.end());
+  // Rotation and translation of kf points into the current camera: T_cur_kf, seeded by the prior.
+  const Eigen::Isometry3d T_cur_kf = T_kf_cur_prior.inverse();
+  const Eigen::AngleAxisd aa(T_cur_kf.linear());
+  const Eigen::Vector3d rv = aa.angle() * aa.axis();
+  cv::Mat rvec = (cv::Mat_<double>(3, 1) << rv.x(), rv.y(), rv.z());
+  cv::Mat tvec = (cv::Mat_<double>(3, 1) << T_cur_kf.translation().x(), T_cur_kf.translation().y(), T_cur_kf.translation().z());
+  std::vector<int> in;
+  const bool ok = cv::solvePnPRansac(obj, img, K, dist, rvec, tvec, true, kPnpIterations, kPnpReprojectionPx, 0.99, in,
+                                     cv::SOLVEPNP_ITERATIVE);
+  *inliers = static_cast<int>(in.size());
+  const int need = std::max(kPnpMinInliers, static_cast<int>(std::ceil(kPnpMinInlierRatio * tracks.size())));
+  if (!ok || *inliers < need) {
+    *why = "PnP: " + std::to_string(*inliers) + " of " + std::to_string(tracks.size()) + " tracks agree, need " + std::to_string(need);
+    return false;
+  }
+  std::vector<cv::Point3f> obj_in;
+  std::vector<cv::Point2f> img_in;
+  for (int k : in) {
+    obj_in.push_back(obj[k]);
+    img_in.push_back(img[k]);
+  }
+  cv::solvePnPRefineLM(obj_in, img_in, K, dist, rvec, tvec);
+  const Eigen::Vector3d r(rvec.at<double>(0), rvec.at<double>(1), rvec.at<double>(2));
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  if (r.norm() > 0) T.linear() = Eigen::AngleAxisd(r.norm(), r / r.norm()).toRotationMatrix();
+  T.translation() = Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2));
+  *T_kf_cur = orthonormalised(T.inverse());
+  return true;
+}
+
+bool Odometry::repeatsLastFrame(const FrameFeatures& cur) const {
+  return last_seq_ < cur.seq && sameImage(cur.depth, last_depth_) && sameImage(cur.grey, last_grey_);
+}
+
+Odometry::DepthEstimate Odometry::estimateDepth(const FrameFeatures& cur, const Eigen::Isometry3d& T_world_pred) const {
+  DepthEstimate d;
+  if (!depth_ref_ || cur.depth.empty()) {
+    d.icp.why = "depth ICP: no reference depth";
+    return d;
+  }
+  const DepthIcpOptions o = depthIcpOptions(params_);
+  if (!depth_ref_->pyramid) depth_ref_->pyramid = std::make_shared<const DepthPyramid>(buildDepthPyramid(depth_ref_->depth, cam_, o));
+  d.cur_pyramid = std::make_shared<const DepthPyramid>(buildDepthPyramid(cur.depth, cam_, o));
+  d.icp = depthIcp(*depth_ref_->pyramid, *d.cur_pyramid, depth_ref_->T_world.inverse() * T_world_pred, o);
+  d.T_world = orthonormalised(depth_ref_->T_world * d.icp.T_ref_cur);
+  if (d.icp.ok && d.icp.weak_directions > kMaxWeakDirections) {
+    d.icp.ok = false;
+    d.icp.why = "depth ICP: " + std::to_string(d.icp.weak_directions) + " of 6 directions unconstrained (" +
+                weakAxesString(d.icp.weak_axes) + ")";
+  }
+  d.ok = d.icp.ok;
+  return d;
+}
+
 FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame) {
   const VoParams& p = params_;
   // `cur` may hold only the frame's images (optical-flow frames from process()); detection then
@@ -760,13 +898,36 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     cur = std::move(d);
   };
 
-  // Constant-velocity prediction of this frame's pose from the last pose.
+  // A frozen driver repeats its last images: no new measurement. The pose is held and the
+  // tracking state (last tracked frame, its time, the velocity) left as it was, so that the
+  // motion after the freeze is judged over the time it really took.
+  if (repeatsLastFrame(cur)) {
+    r.status = VoStatus::kRepeatedFrame;
+    r.reason = "images identical to frame " + std::to_string(last_seq_) + "'s (a frozen camera driver?): pose held";
+    r.T_world_cur = T_world_last_;
+    r.ref_seq = kf_ ? kf_->f.seq : last_seq_;
+    if (kf_) r.T_ref_cur = kf_->T_world.inverse() * T_world_last_;
+    return r;
+  }
+  last_grey_ = cur.grey;
+  last_depth_ = cur.depth;
+  last_seq_ = cur.seq;
+  const cv::Mat cur_depth = cur.depth;
+
+  // Constant-velocity prediction of this frame's pose from the last pose, extrapolated through
+  // failed frames for at most max_extrapolation_s after the last tracked one, then held.
   const bool have_velocity = p.motion_prior && velocity_dt_us_ > 0 && last_utime_ > 0;
   Eigen::Isometry3d T_world_pred = T_world_last_;
   if (have_velocity) {
     double s = static_cast<double>(cur.utime - last_utime_) / static_cast<double>(velocity_dt_us_);
     if (!(s > 0)) s = 1.0;  // timestamps not increasing: assume one frame interval
-    T_world_pred = T_world_last_ * scaleMotion(velocity_, std::min(s, 4.0));
+    s = std::min(s, 4.0);
+    if (p.max_extrapolation_s > 0 && prev_utime_ > 0 && last_utime_ > prev_utime_) {
+      const double done = static_cast<double>(last_utime_ - prev_utime_) / static_cast<double>(velocity_dt_us_);
+      const double allowed = 1e6 * p.max_extrapolation_s / static_cast<double>(velocity_dt_us_);
+      s = std::clamp(allowed - done, 0.0, s);
+    }
+    T_world_pred = T_world_last_ * scaleMotion(velocity_, s);
   }
   const int64_t last_frame_utime = last_utime_;
   last_utime_ = cur.utime;
@@ -828,6 +989,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
 
   // The features the motion is estimated from: tracked by optical flow, or detected and matched.
   FrameFeatures tracked;
+  std::vector<std::pair<int, cv::Point2f>> tracks2d;
   std::vector<Eigen::Vector3d> tracked_raw;
   std::vector<cv::Mat> cur_pyramid;
   Estimate e;
@@ -837,7 +999,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     Eigen::Isometry3d prior = priorFrom(*kf_);
     std::vector<Match> pairs;
     auto t = Clock::now();
-    tracked = trackFlow(*kf_, cur, have_velocity ? &prior : nullptr, &pairs, &cur_pyramid);
+    tracked = trackFlow(*kf_, cur, have_velocity ? &prior : nullptr, &pairs, &cur_pyramid, p.depth_icp ? &tracks2d : nullptr);
     r.times.detect += msSince(t);
     t = Clock::now();
     if (resync) tracked_raw = tracked.points;
@@ -924,6 +1086,95 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   r.n_matched = e.matched;
   r.n_loop1 = e.msac_inliers;
   r.n_loop2 = e.inliers;
+
+  // A step no camera on a robot or in a hand makes (a degenerate fit on a few pairs: seen on a
+  // bare wall, 6 inliers put the camera hundreds of metres away) fails the frame. It is judged
+  // against the last tracked pose over the time since it: after failed or repeated frames the
+  // last pose was only the prior's guess.
+  auto implausible = [&](const Eigen::Isometry3d& T_world_cur, int inliers) -> std::string {
+    if (!(p.max_speed_m_s > 0) || last_frame_utime <= 0) return {};
+    const bool gap = prev_utime_ > 0 && prev_utime_ < last_frame_utime;
+    const int64_t since = gap ? prev_utime_ : last_frame_utime;
+    const Eigen::Isometry3d& from = gap ? T_world_prev_ : T_world_last_;
+    const double dt_s = std::max(1.0 / 30.0, 1e-6 * static_cast<double>(cur.utime - since));
+    const double step_m = (from.inverse() * T_world_cur).translation().norm();
+    if (step_m <= p.max_speed_m_s * dt_s) return {};
+    std::ostringstream why;
+    why << "implausible motion: " << step_m << " m in " << dt_s << " s (max_speed_m_s " << p.max_speed_m_s << ") from "
+        << inliers;
+    return why.str();
+  };
+
+  if (!e.ok && p.depth_icp) {
+    // The image gives no motion: the depth may.
+    const auto t = Clock::now();
+    DepthEstimate d = estimateDepth(cur, T_world_pred);
+    r.times.refine += msSince(t);
+    std::string bad = d.ok ? implausible(d.T_world, d.icp.pairs) : std::string();
+    if (d.ok && bad.empty()) {
+      r.status = VoStatus::kSuccess;
+      r.motion_source = MotionSource::kDepth;
+      r.weak_directions = d.icp.weak_directions;
+      r.weak_axes = d.icp.weak_axes;
+      r.reason = "depth ICP against frame " + std::to_string(depth_ref_->seq) + ": " + std::to_string(d.icp.pairs) + " pairs";
+      if (d.icp.weak_directions > 0) r.reason += ", left to the prior: " + weakAxesString(d.icp.weak_axes);
+      r.reason += " (image: " + e.why + ")";
+      r.ref_seq = depth_ref_->seq;
+      r.T_ref_cur = d.icp.T_ref_cur;
+      r.T_world_cur = d.T_world;
+      r.residual_rms_m = d.icp.rms_m;
+      // A frame with enough keypoints of its own becomes the keyframe at its depth-only pose:
+      // the frames after it are tracked from this view.
+      const bool forward = r.utime > prev_utime_;
+      if (cur.has_detection && cur.size() >= p.flow_min_inliers) {
+        adoptKeyframeNow(makeReference(std::move(cur), d.T_world, cov_cur, std::move(cur_pyramid)), &r, nullptr);
+        kf_->synced = cur_synced;
+        r.T_world_cur = kf_->T_world;
+        pending_.reset();
+        prev_ = kf_;
+        r.is_keyframe = true;
+      }
+      if (forward) {
+        velocity_ = T_world_prev_.inverse() * r.T_world_cur;
+        velocity_dt_us_ = r.utime - prev_utime_;
+      }
+      T_world_prev_ = r.T_world_cur;
+      prev_utime_ = r.utime;
+      failed_streak_ = 0;
+      if (r.is_keyframe || d.icp.valid_fraction < kDepthRefMinOverlap || r.seq >= depth_ref_->seq + kDepthRefMaxAge)
+        depth_ref_ = DepthRef{r.seq, cur_depth, r.T_world_cur, d.cur_pyramid};
+      return r;
+    }
+    e.why += "; " + (d.ok ? bad : d.icp.why);
+    // Where the frame has no depth (a blackout, out of range) the keyframe's points still
+    // project into it: PnP on their tracks.
+    Eigen::Isometry3d T_kf_cur;
+    int n_pnp = 0;
+    std::string why_pnp;
+    if (estimatePnp(*kf_, tracks2d, priorFrom(*kf_), &T_kf_cur, &n_pnp, &why_pnp)) {
+      const Eigen::Isometry3d T_world_cur = orthonormalised(kf_->T_world * T_kf_cur);
+      why_pnp = implausible(T_world_cur, n_pnp);
+      if (why_pnp.empty()) {
+        r.status = VoStatus::kSuccess;
+        r.motion_source = MotionSource::kImage;
+        r.reason = "PnP against keyframe " + std::to_string(kf_->f.seq) + ": " + std::to_string(n_pnp) + " of " +
+                   std::to_string(tracks2d.size()) + " tracks (" + e.why + ")";
+        r.ref_seq = kf_->f.seq;
+        r.T_ref_cur = T_kf_cur;
+        r.T_world_cur = T_world_cur;
+        r.n_loop2 = e.inliers;
+        if (r.utime > prev_utime_) {
+          velocity_ = T_world_prev_.inverse() * r.T_world_cur;
+          velocity_dt_us_ = r.utime - prev_utime_;
+        }
+        T_world_prev_ = r.T_world_cur;
+        prev_utime_ = r.utime;
+        failed_streak_ = 0;
+        return r;
+      }
+    }
+    e.why += "; " + why_pnp;
+  }
   if (!e.ok) return fail(e.status, e.why);
 
   // The points were synchronised with the predicted velocity; with the estimated one they move
@@ -952,18 +1203,8 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     refineAgain(*used, est, covariances(est), &e);
   }
 
-  // A step no camera on a robot or in a hand makes: a degenerate fit on a few pairs (seen on a
-  // bare wall: 6 inliers put the camera hundreds of metres away). Treated as a failed frame.
-  if (p.max_speed_m_s > 0 && last_frame_utime > 0) {
-    const double dt_s = std::max(1.0 / 30.0, 1e-6 * static_cast<double>(cur.utime - last_frame_utime));
-    const double step_m = (T_world_last_.inverse() * (used->T_world * e.T_ref_cur)).translation().norm();
-    if (!(step_m <= p.max_speed_m_s * dt_s)) {
-      std::ostringstream why;
-      why << "implausible motion: " << step_m << " m in " << dt_s << " s (max_speed_m_s " << p.max_speed_m_s << ") from "
-          << e.inliers << " inliers";
-      return fail(VoStatus::kRansacFailed, why.str());
-    }
-  }
+  if (std::string bad = implausible(used->T_world * e.T_ref_cur, e.inliers); !bad.empty())
+    return fail(VoStatus::kRansacFailed, bad + " inliers");
 
   r.status = VoStatus::kSuccess;
   r.ref_seq = used->f.seq;
@@ -1033,6 +1274,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   T_world_prev_ = r.T_world_cur;
   prev_utime_ = r.utime;
   failed_streak_ = 0;
+  if (p.depth_icp) depth_ref_ = DepthRef{r.seq, cur_depth, r.T_world_cur, nullptr};
   return r;
 }
 

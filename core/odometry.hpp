@@ -43,6 +43,8 @@
 
 namespace rgbdvo {
 
+struct DepthPyramid;
+
 /// Per-frame outcome, fovis-style.
 enum class VoStatus {
   kSuccess = 0,             ///< motion estimated
@@ -51,8 +53,19 @@ enum class VoStatus {
   kInsufficientMatches,     ///< fewer than min_inliers cross-checked matches
   kRansacFailed,            ///< no candidate reached Gamma_o within the allowed raises, or too few survivors
   kBadFrame,                ///< the frame failed validateFrame (wrong type/size); skipped
+  /// Keyframe method: the frame's images equal the previous frame's bit for bit (a frozen camera
+  /// driver): no new measurement, the pose is held and the tracking state left as it was.
+  kRepeatedFrame,
 };
 const char* toString(VoStatus s);
+
+/// What a successful keyframe-method estimate came from.
+enum class MotionSource {
+  kFeatures = 0,  ///< keypoint pairs with depth on both sides (tracked or matched)
+  kDepth,         ///< the depth images alone (depth ICP): the image gave no motion
+  kImage,         ///< the keyframe's 3-D points and their 2-D tracks in the frame (PnP): the frame has no depth there
+};
+const char* toString(MotionSource s);
 
 /// Per-stage wall time of one frame, milliseconds.
 struct StageTimesMs {
@@ -84,6 +97,12 @@ struct FrameResult {
   bool is_keyframe = false; ///< this frame became the reference that later frames are matched against
   int map_anchors = 0;      ///< earlier keyframes the keyframe adopted at this frame was refined against (local map)
   int params_version = 0;   ///< which parameter set was in force (incremented by setParams)
+  /// Keyframe method: what the motion came from. For kDepth (depth ICP against frame ref_seq)
+  /// and kImage (PnP against keyframe ref_seq) `reason` says why the features gave none and,
+  /// for kDepth, which directions were left to the prior.
+  MotionSource motion_source = MotionSource::kFeatures;
+  int weak_directions = 0;  ///< of a depth-only estimate: directions the depth did not constrain (0..6)
+  unsigned weak_axes = 0;   ///< bit i: axis i (tx ty tz rx ry rz, reference camera frame) mostly among them
   Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
   Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose
   StageTimesMs times;
@@ -214,8 +233,16 @@ class Odometry {
   /// The keyframe's keypoints tracked into `cur` by pyramidal Lucas-Kanade, seeded with the
   /// predicted T_kf_cur (none: zero flow), kept where the current depth is valid. `pairs` gets
   /// (keyframe index, tracked index); the current pyramid is returned for reuse as a keyframe's.
+  /// `tracks2d`, when given, gets every track that passed the flow checks, with depth or not:
+  /// (keyframe index, pixel in cur).
   FrameFeatures trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
-                          std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid) const;
+                          std::vector<Match>* pairs, std::vector<cv::Mat>* cur_pyramid,
+                          std::vector<std::pair<int, cv::Point2f>>* tracks2d = nullptr) const;
+  /// PnP of the keyframe's 3-D points against their 2-D tracks in the current frame (RANSAC, then
+  /// iterative refinement from the best hypothesis), from the prior T_kf_cur; false (with `why`)
+  /// when too few tracks agree.
+  bool estimatePnp(const Reference& kf, const std::vector<std::pair<int, cv::Point2f>>& tracks,
+                   const Eigen::Isometry3d& T_kf_cur_prior, Eigen::Isometry3d* T_kf_cur, int* inliers, std::string* why) const;
   std::vector<Eigen::Matrix3d> covariances(const FrameFeatures& f) const;
   /// Moves f's points to its colour image's time (depth offset, rolling shutter) under the
   /// constant velocity `velocity` over `dt_us` (T_prev_cur of one step).
@@ -247,6 +274,11 @@ class Odometry {
   void adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred);
   /// The state that follows the first keyframe: no previous frame but the keyframe itself.
   void startAtFirstKeyframe();
+  /// Whether `cur`'s grey and depth images equal the last processed frame's bit for bit.
+  bool repeatsLastFrame(const FrameFeatures& cur) const;
+  /// Depth ICP of `cur` against depth_ref_, from the prediction; T_world of the result in *T_world.
+  struct DepthEstimate;
+  DepthEstimate estimateDepth(const FrameFeatures& cur, const Eigen::Isometry3d& T_world_pred) const;
 
   CameraIntrinsics cam_;
   VoParams params_;
@@ -270,6 +302,18 @@ class Odometry {
   std::shared_ptr<const PreparedKeyframe> provided_;  ///< handed-in result of the pending keyframe's job
   mutable uint64_t detections_ = 0;
   int64_t last_utime_ = 0;
+  /// Keyframe method: the last processed frame's images (shared), for repeated-frame detection.
+  cv::Mat last_grey_, last_depth_;
+  uint64_t last_seq_ = 0;
+  /// Depth ICP's reference: the last frame tracked by features, or a depth-only frame where the
+  /// overlap with the previous reference ran short. Its pose moves with map corrections.
+  struct DepthRef {
+    uint64_t seq = 0;
+    cv::Mat depth;  ///< shared, not copied
+    Eigen::Isometry3d T_world = Eigen::Isometry3d::Identity();
+    mutable std::shared_ptr<const DepthPyramid> pyramid;  ///< built on first use
+  };
+  std::optional<DepthRef> depth_ref_;
 };
 
 /// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).

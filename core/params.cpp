@@ -53,6 +53,9 @@ const std::vector<ParamSpec>& paramTable() {
       {"map_min_inliers", "", 6, 5000, &VoParams::map_min_inliers, "keyframe method: refined inliers an earlier keyframe needs to anchor a new one", false},
       {"map_max_correction_m", "m", 0.0, 1.0, &VoParams::map_max_correction_m, "keyframe method: largest move of a new keyframe by its anchors", false},
       {"map_adjust_iterations", "", 0, 50, &VoParams::map_adjust_iterations, "keyframe method: Gauss-Newton iterations adjusting the map's keyframe poses with each new keyframe (0 = off)", false},
+      {"grey_min_contrast", "grey levels", 0.0, 255.0, &VoParams::grey_min_contrast, "keyframe method: a grey image with a smaller 1-99 percentile spread is scaled up to it before AKAZE and flow (0 = off)", false},
+      {"depth_icp", "", 0, 1, &VoParams::depth_icp, "keyframe method: 1 = depth-only ICP estimates a frame the image cannot", false},
+      {"max_extrapolation_s", "s", 0.0, 10.0, &VoParams::max_extrapolation_s, "keyframe method: the motion prior extrapolates failed frames for at most this long, then holds", false},
   };
   return k;
 }

@@ -117,6 +117,18 @@ struct VoParams {
   /// map's keyframes (all but the oldest) and the new one's, over every anchoring link among
   /// them (0 = off: only the new keyframe moves).
   int map_adjust_iterations = 0;
+  /// Brightness-robust detection: a grey image whose contrast (the spread between its 1st and
+  /// 99th intensity percentiles) is below this is scaled up to it before AKAZE and optical flow,
+  /// so that a dimmed view keeps its keypoints (AKAZE's threshold is an absolute response, which
+  /// falls with the square of the image's gain). 0 = off. Views at or above it are untouched.
+  double grey_min_contrast = 100;
+  /// 1: when the image gives no motion, a projective point-to-plane ICP of the depth image against
+  /// the last tracked frame's (core/depth_icp.hpp) estimates it; directions the depth leaves
+  /// unconstrained keep the motion prior's value. 0 = off.
+  int depth_icp = 1;
+  /// The motion prior extrapolates a failed frame's pose at constant velocity for at most this
+  /// long after the last tracked frame, then holds it, seconds.
+  double max_extrapolation_s = 0.5;
 
   uint64_t seed = 1;              ///< RNG seed; a frame's draws use hash(seed, frame seq)
 

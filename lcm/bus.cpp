@@ -361,7 +361,8 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
                     static_cast<int>(VoStatus::kInsufficientFeatures) == rgbdvo::odometry_t::STATUS_INSUFFICIENT_FEATURES &&
                     static_cast<int>(VoStatus::kInsufficientMatches) == rgbdvo::odometry_t::STATUS_INSUFFICIENT_MATCHES &&
                     static_cast<int>(VoStatus::kRansacFailed) == rgbdvo::odometry_t::STATUS_RANSAC_FAILED &&
-                    static_cast<int>(VoStatus::kBadFrame) == rgbdvo::odometry_t::STATUS_BAD_FRAME,
+                    static_cast<int>(VoStatus::kBadFrame) == rgbdvo::odometry_t::STATUS_BAD_FRAME &&
+                    static_cast<int>(VoStatus::kRepeatedFrame) == rgbdvo::odometry_t::STATUS_REPEATED_FRAME,
                 "odometry_t STATUS_* must equal rgbdvo::VoStatus");
   Impl& m = *impl_;
   Impl::Item it;

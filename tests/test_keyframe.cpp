@@ -2,6 +2,7 @@
 // the RGB-D noise model, and the whole method on rendered frames with known trajectories
 // (recovery within the noise, keyframe switching, a failed frame bridged by the motion
 // prior, determinism per seed).
+#include "core/depth_icp.hpp"
 #include "core/features.hpp"
 #include "core/kabsch.hpp"
 #include "core/metrics.hpp"
@@ -10,6 +11,9 @@
 #include "drivers/synth_source.hpp"
 #include "test_support.hpp"
 
+#include <opencv2/imgproc.hpp>
+
+#include <functional>
 #include <future>
 #include <random>
 
@@ -93,17 +97,24 @@ struct Run {
   Trajectory est;
   std::vector<FrameResult> res;
 };
-Run runVo(const Rendered& s, const VoParams& p, int corrupt = -1) {
+// `change`, when given, may alter each frame (a copy whose images share the rendered buffers:
+// assign new cv::Mats, never write into them) before the odometry sees it.
+Run runVo(const Rendered& s, const VoParams& p, const std::function<void(Frame&)>& change) {
   Odometry odo(s.cam, p);
   Run out;
   for (const Frame& f0 : s.frames) {
     Frame f = f0;
-    // A new buffer: assigning cv::Mat::zeros would write into the shared rendered image.
-    if (static_cast<int>(f.seq) == corrupt) f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));  // no keypoints
+    if (change) change(f);
     out.res.push_back(odo.process(f));
     out.est.push_back({f.utime * 1e-6, out.res.back().T_world_cur});
   }
   return out;
+}
+// Frame `corrupt`'s colour image black (no keypoints).
+Run runVo(const Rendered& s, const VoParams& p, int corrupt = -1) {
+  return runVo(s, p, [corrupt](Frame& f) {
+    if (static_cast<int>(f.seq) == corrupt) f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));
+  });
 }
 
 }  // namespace
@@ -255,6 +266,7 @@ TEST_CASE("keyframe method recovers a rendered trajectory and switches keyframes
 TEST_CASE("keyframe method bridges a failed frame with the motion prior") {
   const Rendered& s = textured90();
   VoParams p;
+  p.depth_icp = 0;  // the black frame's depth would give its motion (tested below)
   // A frame from 40 on at which no keyframe is adopted: an adoption's anchoring moves the last
   // pose too, and "held" below means the previous pose exactly.
   int bad = 40;
@@ -519,4 +531,207 @@ TEST_CASE("AKAZE on a decimated image gives keypoints in full-resolution pixels,
   }
   INFO(near << " of " << total << " decimated keypoints within " << (d == 2 ? 2 : 3) << " px of a full-size one");
   CHECK(near >= (d == 2 ? 0.5 : 0.4) * total);  // a third-size image localises more coarsely
+}
+
+// ---- Hard conditions: dark, depth-less and frozen frames ----
+
+namespace {
+// A fronto-parallel wall `z_m` away, in `cam`'s depth units.
+cv::Mat wallDepth(const CameraIntrinsics& cam, double z_m) {
+  return cv::Mat(cam.height, cam.width, CV_16UC1, cv::Scalar(z_m * cam.depth_scale));
+}
+cv::Mat dimmed(const cv::Mat& rgb, double gain) {
+  cv::Mat out;
+  rgb.convertTo(out, -1, gain, 0);
+  return out;
+}
+}  // namespace
+
+TEST_CASE("depth ICP recovers rendered frames' motion from a perturbed prior") {
+  const Rendered& s = textured90();
+  const DepthIcpOptions o;
+  double sum = 0, worst = 0, worst_deg = 0;
+  int n = 0;
+  const Eigen::Isometry3d off = motion(1.0, -0.8, Eigen::Vector3d(0.01, -0.008, 0.012));  // 1.8 cm, 1.3 deg
+  for (int k = 10; k < 90; k += 5) {
+    const int ref = k - 3;
+    const DepthPyramid pr = buildDepthPyramid(s.frames[ref].depth, s.cam, o), pc = buildDepthPyramid(s.frames[k].depth, s.cam, o);
+    const Eigen::Isometry3d truth = s.gt[ref].T_world_cam.inverse() * s.gt[k].T_world_cam;
+    const DepthIcpResult r = depthIcp(pr, pc, truth * off, o);
+    INFO("frame " << k << ": " << r.why << ", pairs " << r.pairs << ", weak " << r.weak_directions);
+    REQUIRE(r.ok);
+    CHECK(r.weak_directions == 0);
+    const double e = transErr(r.T_ref_cur, truth);
+    sum += e;
+    worst = std::max(worst, e);
+    worst_deg = std::max(worst_deg, angleDeg(r.T_ref_cur, truth));
+    ++n;
+  }
+  INFO("mean " << sum / n << " m, worst " << worst << " m, " << worst_deg << " deg; prior " << transErr(off, Eigen::Isometry3d::Identity()) << " m");
+  CHECK(sum / n < 0.004);
+  CHECK(worst < 0.012);
+  CHECK(worst_deg < 0.3);
+}
+
+TEST_CASE("depth ICP on a bare wall leaves the three directions the wall does not fix to the prior") {
+  const Rendered& s = textured90();
+  const DepthIcpOptions o;
+  const DepthPyramid ref = buildDepthPyramid(wallDepth(s.cam, 2.0), s.cam, o);
+  const DepthPyramid cur = buildDepthPyramid(wallDepth(s.cam, 1.95), s.cam, o);  // 5 cm closer
+  Eigen::Isometry3d prior = Eigen::Isometry3d::Identity();
+  prior.translation() = Eigen::Vector3d(0.03, -0.02, 0.0);  // sideways: the wall cannot tell
+  const DepthIcpResult r = depthIcp(ref, cur, prior, o);
+  INFO(r.why << " weak axes: " << weakAxesString(r.weak_axes));
+  REQUIRE(r.ok);
+  CHECK(r.weak_directions == 3);
+  CHECK(weakAxesString(r.weak_axes) == "tx ty rz");
+  CHECK(std::abs(r.T_ref_cur.translation().z() - 0.05) < 1e-3);  // the normal's direction is measured
+  CHECK((r.T_ref_cur.translation().head<2>() - prior.translation().head<2>()).norm() < 1e-9);  // the rest is the prior's
+}
+
+TEST_CASE("normaliseContrast stretches a dim image and leaves a normal one untouched") {
+  const Rendered& s = textured90();
+  cv::Mat grey;
+  cv::cvtColor(s.frames[0].rgb, grey, cv::COLOR_BGR2GRAY);
+  const double full = greyContrast(grey);
+  REQUIRE(full >= 100);
+  cv::Mat same = grey;
+  CHECK(normaliseContrast(&same, 100) == 1.0);
+  CHECK(same.data == grey.data);  // not even copied
+  cv::Mat dim = dimmed(grey, 0.15);
+  const double c = greyContrast(dim);
+  CHECK(c < 0.2 * full);
+  const double gain = normaliseContrast(&dim, 100);
+  CHECK(gain > 1.0);
+  CHECK(gain <= kMaxContrastGain);
+  CHECK(greyContrast(dim) >= std::min(100.0, kMaxContrastGain * c) - 2);
+  cv::Mat black(grey.size(), CV_8UC1, cv::Scalar(0));
+  CHECK(normaliseContrast(&black, 100) == kMaxContrastGain);  // bounded: nothing to stretch
+  CHECK(cv::countNonZero(black) == 0);
+}
+
+TEST_CASE("a dimmed segment keeps its keypoints with contrast normalisation and loses them without") {
+  const Rendered& s = textured90();
+  auto dim = [](Frame& f) {
+    if (f.seq >= 20 && f.seq < 70) f.rgb = dimmed(f.rgb, 0.12);
+  };
+  VoParams p;
+  p.depth_icp = 0;  // the image alone
+  const Run with = runVo(s, p, dim);
+  p.grey_min_contrast = 0;
+  const Run without = runVo(s, p, dim);
+  auto failed = [](const Run& r) {
+    int n = 0;
+    for (const FrameResult& x : r.res) n += x.status != VoStatus::kSuccess && x.status != VoStatus::kFirstFrame;
+    return n;
+  };
+  const double ate_with = computeAte(s.gt, with.est).rmse_m, ate_without = computeAte(s.gt, without.est).rmse_m;
+  INFO("failed " << failed(with) << " vs " << failed(without) << ", ATE " << ate_with << " vs " << ate_without);
+  CHECK(failed(with) == 0);
+  CHECK(ate_with < 0.01);
+  CHECK(failed(without) > 10);
+  CHECK(ate_with < ate_without);
+}
+
+TEST_CASE("keyframe method carries black frames on depth ICP and depth-less frames on PnP") {
+  const Rendered& s = textured90();
+  VoParams p;
+  const Run clean = runVo(s, p);
+  const double ate_clean = computeAte(s.gt, clean.est).rmse_m;
+  SECTION("colour black, depth kept: the depth gives the motion") {
+    const Run run = runVo(s, p, [](Frame& f) {
+      if (f.seq >= 30 && f.seq < 50) f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));
+    });
+    for (int k = 30; k < 50; ++k) {
+      INFO("frame " << k << ": " << toString(run.res[k].status) << " " << run.res[k].reason);
+      CHECK(run.res[k].status == VoStatus::kSuccess);
+      CHECK(run.res[k].motion_source == MotionSource::kDepth);
+    }
+    const double ate = computeAte(s.gt, run.est).rmse_m;
+    INFO("ATE " << ate << " m, clean " << ate_clean << " m");
+    CHECK(ate < 0.012);
+    p.depth_icp = 0;
+    const Run off = runVo(s, p, [](Frame& f) {
+      if (f.seq >= 30 && f.seq < 50) f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));
+    });
+    CHECK(off.res[40].status != VoStatus::kSuccess);
+    CHECK(computeAte(s.gt, off.est).rmse_m > ate);
+  }
+  SECTION("depth zero, colour kept: the keyframe's points in the image give the motion") {
+    const Run run = runVo(s, p, [](Frame& f) {
+      if (f.seq >= 30 && f.seq < 50) f.depth = cv::Mat(f.depth.size(), f.depth.type(), cv::Scalar::all(0));
+    });
+    int by_image = 0;
+    for (int k = 30; k < 50; ++k) {
+      INFO("frame " << k << ": " << toString(run.res[k].status) << " " << run.res[k].reason);
+      by_image += run.res[k].status == VoStatus::kSuccess && run.res[k].motion_source == MotionSource::kImage;
+    }
+    CHECK(by_image >= 15);
+    const double ate = computeAte(s.gt, run.est).rmse_m;
+    INFO("ATE " << ate << " m, clean " << ate_clean << " m");
+    CHECK(ate < 0.015);
+    CHECK(run.res[55].status == VoStatus::kSuccess);
+  }
+}
+
+TEST_CASE("repeated frames are flagged, hold the pose, and the motion after them is accepted") {
+  const Rendered& s = textured90();
+  VoParams p;
+  // Frames 30-44 are frame 29's images again (a frozen driver), with their own stamps.
+  const Run run = runVo(s, p, [&s](Frame& f) {
+    if (f.seq >= 30 && f.seq < 45) {
+      f.rgb = s.frames[29].rgb;
+      f.depth = s.frames[29].depth;
+    }
+  });
+  for (int k = 30; k < 45; ++k) {
+    INFO("frame " << k << ": " << run.res[k].reason);
+    CHECK(run.res[k].status == VoStatus::kRepeatedFrame);
+    CHECK(run.est[k].T_world_cam.matrix() == run.est[29].T_world_cam.matrix());
+  }
+  // After the freeze the camera has moved on by 16 frames' motion: the first real frame is
+  // tracked, and its pose is right.
+  const Eigen::Isometry3d T0 = s.gt[0].T_world_cam.inverse();
+  INFO("frame 45: " << toString(run.res[45].status) << " " << run.res[45].reason);
+  CHECK(run.res[45].status == VoStatus::kSuccess);
+  CHECK(transErr(T0 * s.gt[45].T_world_cam, run.est[45].T_world_cam) < 0.01);
+  // The same frames processed twice in a row by a fresh odometry are not "repeated" the first time.
+  CHECK(run.res[29].status == VoStatus::kSuccess);
+}
+
+TEST_CASE("the motion prior extrapolates failed frames for max_extrapolation_s, then holds") {
+  const Rendered& s = textured90();
+  VoParams p;
+  p.depth_icp = 0;
+  auto blackout = [](Frame& f) {
+    if (f.seq >= 30 && f.seq < 60) {
+      f.rgb = cv::Mat(f.rgb.size(), f.rgb.type(), cv::Scalar::all(0));
+      f.depth = cv::Mat(f.depth.size(), f.depth.type(), cv::Scalar::all(0));
+    }
+  };
+  const Run run = runVo(s, p, blackout);
+  const double dt = (s.frames[30].utime - s.frames[29].utime) * 1e-6;
+  const int allowed = static_cast<int>(std::floor(p.max_extrapolation_s / dt + 1e-9));
+  REQUIRE(allowed + 31 < 60);
+  // Moving through the first max_extrapolation_s, still after it.
+  CHECK(transErr(run.est[30].T_world_cam, run.est[29].T_world_cam) > 1e-6);
+  for (int k = 31 + allowed; k < 60; ++k) CHECK(run.est[k].T_world_cam.matrix() == run.est[30 + allowed].T_world_cam.matrix());
+  // Where the light comes back the view re-registers with its keyframe and the pose is right.
+  const Eigen::Isometry3d T0 = s.gt[0].T_world_cam.inverse();
+  int back = 60;
+  while (back < 70 && run.res[back].status != VoStatus::kSuccess) ++back;
+  INFO("first tracked frame after the blackout: " << back);
+  CHECK(back < 63);
+  CHECK(transErr(T0 * s.gt[75].T_world_cam, run.est[75].T_world_cam) < 0.02);
+}
+
+TEST_CASE("the paper method is untouched by the hard-condition fallbacks") {
+  const Rendered& s = textured90();
+  VoParams p = namedParams("manual");
+  const Run a = runVo(s, p, 40);
+  p.depth_icp = 0;
+  p.grey_min_contrast = 0;
+  const Run b = runVo(s, p, 40);
+  for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == b.est[i].T_world_cam.matrix());
+  CHECK(a.res[40].status != VoStatus::kSuccess);
 }

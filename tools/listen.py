@@ -31,7 +31,7 @@ def import_types(types_dir):
 
 
 STATUS = {0: "SUCCESS", 1: "FIRST_FRAME", 2: "INSUFFICIENT_FEATURES", 3: "INSUFFICIENT_MATCHES",
-          4: "RANSAC_FAILED", 5: "BAD_FRAME"}
+          4: "RANSAC_FAILED", 5: "BAD_FRAME", 6: "REPEATED_FRAME"}
 KIND = {0: "STARTED", 1: "NEW_BEST", 2: "FINISHED", 3: "ABORTED"}
 
 

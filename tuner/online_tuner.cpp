@@ -471,7 +471,9 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
       }
     }
   }
-  if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame) return;
+  if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame ||
+      r.status == VoStatus::kRepeatedFrame)
+    return;
   rich_streak_.store(r.survivors() >= opt_.trigger_survivors ? rich_streak_.load() + 1 : 0);
   high_streak_ = r.survivors() >= opt_.restore_survivors ? high_streak_ + 1 : 0;
   bool restore = false;
