@@ -102,8 +102,9 @@ std::string escapeForMessage(const std::string& s, size_t max_bytes) {
 
 // --------------------------------------------------------------------------- CheckedLineWriter
 
-CheckedLineWriter::CheckedLineWriter(const std::string& path, const std::string& what) : path_(path), what_(what) {
-  f_ = std::fopen(path.c_str(), "w");
+CheckedLineWriter::CheckedLineWriter(const std::string& path, const std::string& what, const std::string& write_to)
+    : path_(path), what_(what), file_(write_to.empty() ? path : write_to) {
+  f_ = std::fopen(file_.c_str(), "w");
   if (!f_) throw OpenForWritingError(what_ + " '" + path_ + "': cannot open for writing: " + std::strerror(errno));
 }
 
@@ -118,7 +119,7 @@ void CheckedLineWriter::fail(const char* op, int err) {
     // whole lines that reached it before.
     std::fclose(f_);
     f_ = nullptr;
-    if (::truncate(path_.c_str(), static_cast<off_t>(bytes_)) != 0) {
+    if (::truncate(file_.c_str(), static_cast<off_t>(bytes_)) != 0) {
       // /dev/full, a pipe: nothing to cut. The error thrown below is what matters.
     }
   }

@@ -51,7 +51,9 @@ struct OpenForWritingError : std::runtime_error {
 /// error. `what` names the file in messages ("trajectory", "stats file", ...).
 class CheckedLineWriter {
  public:
-  CheckedLineWriter(const std::string& path, const std::string& what);  ///< throws OpenForWritingError naming errno
+  /// `write_to`, when not empty, is the file actually written (a temporary name of `path`);
+  /// messages still name `path`.
+  CheckedLineWriter(const std::string& path, const std::string& what, const std::string& write_to = "");  ///< throws OpenForWritingError naming errno
   ~CheckedLineWriter();
   CheckedLineWriter(const CheckedLineWriter&) = delete;
   CheckedLineWriter& operator=(const CheckedLineWriter&) = delete;
@@ -67,7 +69,7 @@ class CheckedLineWriter {
  private:
   [[noreturn]] void fail(const char* op, int err);
   std::FILE* f_ = nullptr;
-  std::string path_, what_, error_;
+  std::string path_, what_, error_, file_;
   uint64_t bytes_ = 0, lines_ = 0;
 };
 

@@ -71,7 +71,8 @@ void writeTumTrajectory(const std::string& path, const Trajectory& traj) {
   out.close();
 }
 
-TumTrajectoryWriter::TumTrajectoryWriter(const std::string& path) : out_(path, "trajectory") {
+TumTrajectoryWriter::TumTrajectoryWriter(const std::string& path, const std::string& write_to)
+    : out_(path, "trajectory", write_to) {
   out_.writeLine("# timestamp tx ty tz qx qy qz qw (camera to world)");
 }
 

@@ -38,7 +38,8 @@ void writeTumTrajectory(const std::string& path, const Trajectory& traj);
 /// posesWritten() whole poses.
 class TumTrajectoryWriter {
  public:
-  explicit TumTrajectoryWriter(const std::string& path);  ///< throws naming the path and errno
+  /// `write_to`: see CheckedLineWriter.
+  explicit TumTrajectoryWriter(const std::string& path, const std::string& write_to = "");  ///< throws naming the path and errno
   void write(int64_t utime, const Eigen::Isometry3d& T_world_cam);
   /// Throws when the file is not all on disk (a failed write earlier, or fflush fails now).
   void flush() { out_.flush(); }

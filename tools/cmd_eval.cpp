@@ -2,6 +2,7 @@
 #include "core/metrics.hpp"
 #include "core/trajectory.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/outputs.hpp"
 #include "tools/app/run_eval.hpp"
 
 #include <cmath>
@@ -200,6 +201,14 @@ int runEval(const std::vector<std::string>& argv) {
   const RpeError rpe_error = rpe_error_name == "paper" ? RpeError::kPaper : RpeError::kTumScript;
   if (delta_frames > 1000000000LL) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": too large");
 
+  if (args.has("plot")) {
+    // The plot is the one output: never one of the inputs.
+    OutputFiles files;
+    files.addInput("--gt", gt_path);
+    files.addInput("--est", est_path);
+    files.addOutput("--plot", args.get("plot"), true);
+    files.check();
+  }
   const Trajectory gt = readTumTrajectory(gt_path);
   const Trajectory est = readTumTrajectory(est_path);
   const AteResult ate = computeAte(gt, est, max_dt);

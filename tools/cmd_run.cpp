@@ -6,6 +6,7 @@
 #include "tools/app/cli.hpp"
 #include "tools/app/log.hpp"
 #include "tools/app/online_hook.hpp"
+#include "tools/app/outputs.hpp"
 #include "tools/app/report.hpp"
 #include "tools/app/run_eval.hpp"
 #include "tools/app/runtime.hpp"
@@ -72,6 +73,52 @@ flushed), 2 usage or config error (every setting and output path is checked befo
 is opened), 1 runtime error (unreadable input, source failure, LCM unreachable, a failed write:
 disk full, ...; no frame produced a pose; more than one frame and none tracked).
 )";
+
+// The log file of a file:// URL that writes (mode=w or mode=a), else "".
+std::string lcmLogPath(const std::string& url) {
+  if (url.rfind("file://", 0) != 0) return "";
+  const std::string rest = url.substr(7);
+  const std::string query = rest.find('?') == std::string::npos ? "" : rest.substr(rest.find('?'));
+  if (query.find("mode=w") == std::string::npos && query.find("mode=a") == std::string::npos) return "";
+  return rest.substr(0, rest.find('?'));
+}
+bool lcmLogAppends(const std::string& url) { return url.find("mode=a") != std::string::npos && url.find("mode=w") == std::string::npos; }
+// The same URL writing to `path` instead.
+std::string withLogPath(const std::string& url, const std::string& path) {
+  const size_t q = url.find('?');
+  return "file://" + path + (q == std::string::npos ? "" : url.substr(q));
+}
+
+// Everything `rgbdvo run` reads, for OutputFiles::check: the settings files, the ground truth
+// and the source's files (a TUM folder's lists, ground truth, camera file and image folders, a
+// recording).
+void addRunInputs(OutputFiles& o, const std::string& spec, const std::string& config, const std::string& params,
+                  const std::string& gt, const std::string& camera_file) {
+  o.addInput("--config", config);
+  o.addInput("--params", params);
+  o.addInput("--gt", gt);
+  o.addInput("--camera", camera_file);
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (spec.rfind("tum:", 0) == 0 && spec.size() > 4) {
+    const fs::path arg(spec.substr(4));
+    fs::path root = arg;
+    if (fs::is_regular_file(arg, ec)) {
+      o.addInput("the source's association list", arg.string());
+      root = arg.has_parent_path() ? arg.parent_path() : fs::path(".");
+    }
+    for (const char* f : {"rgb.txt", "depth.txt", "associations.txt", "associate.txt", "groundtruth.txt", "camera.yaml"})
+      o.addInput(std::string("the source's ") + f, (root / f).string());
+    o.addInput("the source's image folder", (root / "rgb").string(), true);
+    o.addInput("the source's image folder", (root / "depth").string(), true);
+    o.addInput("the source folder", root.string());
+  } else if (spec.rfind("openni2:", 0) == 0 && spec.size() > 8) {
+    const std::string f = spec.substr(8, spec.find('?') == std::string::npos ? std::string::npos : spec.find('?') - 8);
+    o.addInput("the source recording", f);
+  } else if (spec.rfind("synth:", 0) == 0 && spec.size() > 6) {
+    if (fs::is_directory(spec.substr(6), ec)) o.addInput("the source folder", spec.substr(6), true);
+  }
+}
 
 std::string sigName(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : std::to_string(s); }
 
@@ -152,6 +199,25 @@ static int runCommand(const std::vector<std::string>& argv) {
   };
   if (online) checkedOnlineOptions({});
 
+  // Outputs against inputs and each other: resolved paths, refused (exit 2) when two coincide.
+  const std::string lcm_url_in = a.has("lcm") ? a.get("lcm") : cfg.lcm_url;
+  std::string params_log;
+  if (online && a.has("stats")) {
+    params_log = a.get("stats");
+    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
+    params_log += ".params.csv";
+  }
+  OutputFiles outputs;
+  addRunInputs(outputs, spec, a.has("config") ? a.get("config") : "", a.has("params") ? a.get("params") : "",
+               a.has("gt") ? a.get("gt") : "", so.camera_file);
+  outputs.addOutput("--trajectory", traj_path);
+  if (a.has("stats")) outputs.addOutput("--stats", a.get("stats"));
+  if (!params_log.empty()) outputs.addOutput("the parameter log", params_log);
+  const std::string lcm_log = lcmLogPath(lcm_url_in);
+  if (!lcm_log.empty()) outputs.addOutput("the LCM log", lcm_log, lcmLogAppends(lcm_url_in));
+  if (const std::string lf = log::filePath(); !lf.empty()) outputs.addOutput("--log-file", lf, true);
+  outputs.check();
+
   // Ground truth given by the user: a regular file, read now (a FIFO or /dev/zero never ends).
   GroundTruth gt;
   if (a.has("gt")) {
@@ -173,6 +239,10 @@ static int runCommand(const std::vector<std::string>& argv) {
     // is already flushed line by line, so leaving at once loses nothing written.
     if (n_signals.fetch_add(1) > 0) {
       std::fputs("rgbdvo run: second signal: exiting now\n", stderr);
+      try {
+        outputs.commit();  // every line is flushed: what was written is put in place
+      } catch (...) {
+      }
       std::_Exit(130);
     }
     stop_flag.store(true);
@@ -184,7 +254,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (a.has("lcm") && a.get("lcm").empty())
     throw cli::UsageError("--lcm '': expected a URL (memq://, udpm://ADDR:PORT?ttl=N, file://LOG?mode=w); "
                           "leave --lcm out to publish nothing");
-  const std::string lcm_url = a.get("lcm", cfg.lcm_url);
+  const std::string lcm_url = lcm_log.empty() ? lcm_url_in : withLogPath(lcm_url_in, outputs.writePath(lcm_log));
 #ifdef RGBDVO_HAVE_LCM
   std::shared_ptr<LcmPublisher> publisher;
   if (!lcm_url.empty()) {
@@ -196,54 +266,31 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
 #endif
 
-  // Outputs before the source: an unwritable path is a usage error found at once. Files made
-  // here are removed again when the source then fails to open (nothing was written to them).
-  std::vector<std::string> created;
-  auto removeCreated = [&] {
-    for (const auto& f : created) {
-      std::error_code ec;
-      if (std::filesystem::is_regular_file(f, ec)) std::filesystem::remove(f, ec);  // never /dev/null
-    }
-  };
-  auto openOutput = [&](auto make, const std::string& path) {
+  // Outputs before the source: an unwritable path is a usage error found at once. Each is
+  // written under a temporary name (OutputFiles) and renamed into place when the run ends, so a
+  // run that fails before its first frame leaves every file that was there as it was.
+  auto openOutput = [&](auto make) {
     try {
-      auto sink = make();
-      created.push_back(path);
-      return sink;
+      return make();
     } catch (const OpenForWritingError& e) {
-      removeCreated();
       throw cli::UsageError(e.what());
-    } catch (...) {  // e.g. the header cannot be written: a runtime error (disk full)
-      removeCreated();
-      throw;
     }
   };
-  auto traj_sink = openOutput([&] { return std::make_shared<TrajectorySink>(traj_path); }, traj_path);
+  auto traj_sink = openOutput([&] { return std::make_shared<TrajectorySink>(traj_path, outputs.writePath(traj_path)); });
   std::shared_ptr<StatsCsvSink> stats_sink;
-  if (a.has("stats")) stats_sink = openOutput([&] { return std::make_shared<StatsCsvSink>(a.get("stats")); }, a.get("stats"));
-  std::string params_log;
+  if (a.has("stats"))
+    stats_sink = openOutput([&] { return std::make_shared<StatsCsvSink>(a.get("stats"), outputs.writePath(a.get("stats"))); });
   auto tuner_slot = std::make_shared<OnlineTuner*>(nullptr);
   std::shared_ptr<ParamsVersionSink> params_sink;
-  if (online && a.has("stats")) {
-    params_log = a.get("stats");
-    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
-    params_log += ".params.csv";
-    params_sink = openOutput(
-        [&] {
-          return std::make_shared<ParamsVersionSink>(params_log, [tuner_slot](int v) {
-            return *tuner_slot ? (*tuner_slot)->paramsForVersion(v) : std::nullopt;
-          });
-        },
-        params_log);
+  if (!params_log.empty()) {
+    params_sink = openOutput([&] {
+      return std::make_shared<ParamsVersionSink>(
+          params_log, [tuner_slot](int v) { return *tuner_slot ? (*tuner_slot)->paramsForVersion(v) : std::nullopt; },
+          outputs.writePath(params_log));
+    });
   }
 
-  std::unique_ptr<FrameSource> source;
-  try {
-    source = openSource(spec, so);
-  } catch (...) {
-    removeCreated();
-    throw;
-  }
+  std::unique_ptr<FrameSource> source = openSource(spec, so);
   const CameraIntrinsics camera = (!camera_from_cli && cfg.has_camera) ? cfg.camera : source->camera();
   if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
 
@@ -283,7 +330,7 @@ static int runCommand(const std::vector<std::string>& argv) {
     rt.addSink(std::make_shared<ProgressSink>(std::cerr, total, cli::stderrIsTty()));
   }
   log::info("rgbdvo " + std::string(kVersion) + " run: " + rt.source().describe() + ", trajectory " + traj_path +
-            (lcm_url.empty() ? "" : ", LCM " + lcm_url));
+            (lcm_url_in.empty() ? "" : ", LCM " + lcm_url_in));
 
   {
     std::lock_guard<std::mutex> lk(rt_mu);
@@ -305,14 +352,42 @@ static int runCommand(const std::vector<std::string>& argv) {
     if (!s.failed) s.failed = true, s.failure = e.what();
   }
 
+  // The outcome decides what happens to the outputs: a run that produced frames (or ended
+  // cleanly) puts its files in place; one that fails before any frame keeps the previous files.
+  std::string fatal;
+#ifdef RGBDVO_HAVE_LCM
+  if (publisher && !s.failed)
+    if (const std::string e = publisher->writeError(); !e.empty()) s.failed = true, s.failure = e;
+#endif
+  if (s.failed) {
+    fatal = s.failure;
+  } else if (!s.stopped) {
+    const auto ok = s.by_status.find(VoStatus::kSuccess);
+    if (traj_sink->posesWritten() == 0)
+      fatal = "no frame produced a pose (" + std::to_string(s.counters.captured) + " captured, " +
+              std::to_string(s.counters.skipped) + " skipped as bad input, " + std::to_string(s.counters.processed) +
+              " processed)";
+    else if (s.counters.processed > 1 && (ok == s.by_status.end() || ok->second == 0))
+      fatal = "no frame was tracked: " + std::to_string(s.counters.processed) + " processed, none SUCCESS (" +
+              statusCounts(s) + ")";
+  }
+  if (fatal.empty() || s.counters.processed > 0) {
+    try {
+      outputs.commit();
+    } catch (const std::exception& e) {
+      if (fatal.empty()) fatal = e.what();
+    }
+  } else {
+    outputs.discard();
+  }
+
   std::cout << "source:     " << rt.source().describe() << "\n";
   printRunSummary(std::cout, s);
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) {
     const PublisherStats ps = publisher->stats();
-    std::cout << "lcm:        " << ps.published << " messages published to " << lcm_url << " (" << ps.dropped_full
+    std::cout << "lcm:        " << ps.published << " messages published to " << lcm_url_in << " (" << ps.dropped_full
               << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
-    if (const std::string e = publisher->writeError(); !e.empty() && !s.failed) s.failed = true, s.failure = e;
   }
 #endif
   if (tuner) {
@@ -323,17 +398,7 @@ static int runCommand(const std::vector<std::string>& argv) {
   // What is on disk, never more: the count of whole lines that reached the file.
   std::cout << "trajectory: " << traj_path << " (" << traj_sink->posesWritten() << " poses)\n";
   printAccuracy(std::cout, collector->trajectory(), gt);
-  if (s.failed) throw std::runtime_error(s.failure);
-  if (!s.stopped) {
-    if (traj_sink->posesWritten() == 0)
-      throw std::runtime_error("no frame produced a pose (" + std::to_string(s.counters.captured) + " captured, " +
-                               std::to_string(s.counters.skipped) + " skipped as bad input, " +
-                               std::to_string(s.counters.processed) + " processed)");
-    const auto ok = s.by_status.find(VoStatus::kSuccess);
-    if (s.counters.processed > 1 && (ok == s.by_status.end() || ok->second == 0))
-      throw std::runtime_error("no frame was tracked: " + std::to_string(s.counters.processed) +
-                               " processed, none SUCCESS (" + statusCounts(s) + ")");
-  }
+  if (!fatal.empty()) throw std::runtime_error(fatal);
   return 0;
 }
 

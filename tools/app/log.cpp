@@ -16,6 +16,7 @@ std::atomic<int> g_level{static_cast<int>(Level::kInfo)};
 std::mutex g_mu;
 std::ostream* g_stream = &std::cerr;
 std::FILE* g_file = nullptr;
+std::string g_file_path;
 
 }  // namespace
 
@@ -54,9 +55,16 @@ void setFile(const std::string& path) {
   std::lock_guard<std::mutex> lk(g_mu);
   if (g_file) std::fclose(g_file);
   g_file = nullptr;
+  g_file_path.clear();
   if (path.empty()) return;
   g_file = std::fopen(path.c_str(), "a");
+  if (g_file) g_file_path = path;
   if (!g_file) throw std::runtime_error("log file '" + path + "': cannot open for appending: " + std::strerror(errno));
+}
+
+std::string filePath() {
+  std::lock_guard<std::mutex> lk(g_mu);
+  return g_file_path;
 }
 
 std::string timestamp() {

@@ -32,6 +32,9 @@ void setStream(std::ostream* os);
 /// path and the reason when it cannot be opened. An empty path closes the file.
 void setFile(const std::string& path);
 
+/// The path given to setFile ("" when none).
+std::string filePath();
+
 /// "2026-12-16T14:30:01.123Z" (UTC, milliseconds).
 std::string timestamp();
 

@@ -103,8 +103,9 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner) {
   os.precision(prec);
 }
 
-ParamsVersionSink::ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup)
-    : out_(path, "parameter log"), lookup_(std::move(lookup)) {
+ParamsVersionSink::ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup,
+                                     const std::string& write_to)
+    : out_(path, "parameter log", write_to), lookup_(std::move(lookup)) {
   std::string header = "params_version,first_seq,first_utime";
   for (const auto& s : paramTable()) header += std::string(",") + s.name;
   out_.writeLine(header);

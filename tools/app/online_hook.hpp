@@ -40,7 +40,8 @@ void printOnlineSummary(std::ostream& os, const OnlineTuner& tuner);
 /// left empty.
 class ParamsVersionSink : public Sink {
  public:
-  ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup);  ///< throws naming the path
+  ParamsVersionSink(const std::string& path, std::function<std::optional<VoParams>(int)> lookup,
+                    const std::string& write_to = "");  ///< throws naming the path
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void flush() override;
 

@@ -20,7 +20,7 @@ namespace rgbdvo {
 
 // ------------------------------------------------------------------------------ TrajectorySink
 
-TrajectorySink::TrajectorySink(const std::string& path) : writer_(path) {}
+TrajectorySink::TrajectorySink(const std::string& path, const std::string& write_to) : writer_(path, write_to) {}
 
 void TrajectorySink::onFrame(const FrameResult& r, const RunCounters&) {
   if (r.status == VoStatus::kBadFrame) return;
@@ -40,7 +40,7 @@ std::string StatsCsvSink::header() {
          "captured,processed,dropped,skipped";
 }
 
-StatsCsvSink::StatsCsvSink(const std::string& path) : out_(path, "stats file") { out_.writeLine(header()); }
+StatsCsvSink::StatsCsvSink(const std::string& path, const std::string& write_to) : out_(path, "stats file", write_to) { out_.writeLine(header()); }
 
 namespace {
 // CSV field: quoted when it holds a comma, quote or newline.

@@ -18,7 +18,8 @@ namespace rgbdvo {
 /// A failed write throws (the runtime then stops the run; see TumTrajectoryWriter).
 class TrajectorySink : public Sink {
  public:
-  explicit TrajectorySink(const std::string& path);  ///< throws std::runtime_error naming the path
+  /// `write_to`: the file actually written (a temporary name; see CheckedLineWriter).
+  explicit TrajectorySink(const std::string& path, const std::string& write_to = "");  ///< throws std::runtime_error naming the path
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void flush() override;
   /// Poses that are in the file (whole lines, flushed).
@@ -37,7 +38,7 @@ class TrajectorySink : public Sink {
 /// (CheckedLineWriter): a failed one throws naming the file and errno.
 class StatsCsvSink : public Sink {
  public:
-  explicit StatsCsvSink(const std::string& path);  ///< throws std::runtime_error naming the path
+  explicit StatsCsvSink(const std::string& path, const std::string& write_to = "");  ///< throws std::runtime_error naming the path
   void onFrame(const FrameResult& r, const RunCounters& c) override;
   void onTuningEvent(const TuningEvent& e) override;
   void onWarning(const std::string& message) override;
