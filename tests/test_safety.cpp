@@ -7,6 +7,7 @@
 #include "tools/app/outputs.hpp"
 
 #include <signal.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -179,5 +180,86 @@ TEST_CASE("eval --plot onto its own ground truth or estimate is refused with exi
     CHECK(c.rc == 2);
     CHECK(c.out.find("--plot") != std::string::npos);
     CHECK(slurp(dir / victim) == traj);
+  }
+}
+
+// ------------------------------------------------------------------------------ pipes, signals
+
+TEST_CASE("A closed stderr pipe does not stop the run: exit 0, every pose, the drop noted in the log file", "[safety][signals]") {
+  const auto dir = tempDir("safety_pipe");
+  writeSmallTumFolder(dir / "tum", 75);
+  const std::string run = exe() + " run --progress --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
+                          (dir / "t.txt").string() + " --log-file " + (dir / "run.log").string();
+  // head -2 exits after the start-up lines; every later progress line hits a closed pipe.
+  const Cmd c = shell("( " + run + "; echo $? > " + (dir / "rc").string() + " ) 2>&1 | head -2");
+  INFO(c.out);
+  CHECK(slurp(dir / "rc") == "0\n");
+  CHECK(poseLines(slurp(dir / "t.txt")) == 75);
+  const std::string log = slurp(dir / "run.log");
+  INFO(log);
+  CHECK(log.find("a console write failed") != std::string::npos);
+  CHECK(log.find("console writes dropped") != std::string::npos);
+}
+
+namespace {
+// Starts `run` in the background, sends `sig` when `when` (shell code) has run, waits; the
+// run's exit code is written to DIR/rc.
+Cmd signalRun(const fs::path& dir, const std::string& run, const std::string& when, const std::string& sig) {
+  return shell(run + " > " + (dir / "out.txt").string() + " 2>&1 & p=$!; " + when + "; kill -" + sig +
+               " $p; wait $p; echo $? > " + (dir / "rc").string());
+}
+// Shell code: wait (at most ~10 s) until process $p catches SIGTERM (its handler is installed).
+const std::string kWaitForHandler =
+    "i=0; while [ $i -lt 2000 ]; do m=$(awk \"/^SigCgt/{print \\$2}\" /proc/$p/status 2>/dev/null); "
+    "[ -n \"$m\" ] && [ $(( 0x$m & 0x4000 )) -ne 0 ] && break; i=$((i+1)); sleep 0.005; done";
+}  // namespace
+
+TEST_CASE("SIGHUP stops a run like SIGTERM: exit 0 and whole outputs", "[safety][signals]") {
+  const auto dir = tempDir("safety_hup");
+  writeSmallTumFolder(dir / "tum", 150);
+  const std::string run = exe() + " run --quiet --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
+                          (dir / "t.txt").string() + " --stats " + (dir / "s.csv").string();
+  signalRun(dir, run, "sleep 1.5", "HUP");
+  const std::string out = slurp(dir / "out.txt");
+  INFO(out);
+  CHECK(slurp(dir / "rc") == "0\n");
+  CHECK(out.find("SIGHUP: stopped after") != std::string::npos);
+  const int poses = poseLines(slurp(dir / "t.txt"));
+  CHECK(poses > 0);
+  CHECK(poses < 150);
+  CHECK(!fs::exists(dir / "t.txt.partial"));
+  const std::string stats = slurp(dir / "s.csv");
+  CHECK(std::count(stats.begin(), stats.end(), '\n') == poses + 1);
+}
+
+TEST_CASE("SIGTERM early in start-up gives exit 0 and whole, empty outputs", "[safety][signals]") {
+  const auto dir = tempDir("safety_early_term");
+  writeSmallTumFolder(dir / "tum", 30);
+  // A FIFO as the log file holds the run in main(), in its first open, until a reader comes: the
+  // signal then arrives before any setting is read and before the outputs exist.
+  const fs::path fifo = dir / "log.fifo";
+  REQUIRE(::mkfifo(fifo.c_str(), 0600) == 0);
+  const std::string run = exe() + " run --quiet --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
+                          (dir / "t.txt").string() + " --stats " + (dir / "s.csv").string();
+  const std::vector<std::pair<std::string, std::string>> variants = {
+      {run, kWaitForHandler},
+      {run + " --log-file " + fifo.string(), kWaitForHandler + "; sleep 0.3; (cat " + fifo.string() + " > /dev/null &)"},
+  };
+  for (const auto& [cmd, when] : variants) {
+    fs::remove(dir / "t.txt");
+    fs::remove(dir / "s.csv");
+    signalRun(dir, cmd, when, "TERM");
+    const std::string out = slurp(dir / "out.txt");
+    INFO(cmd << "\n" << out);
+    CHECK(slurp(dir / "rc") == "0\n");
+    // Whole files: the header, then whole lines only (none when the stop came before frame 1).
+    const std::string t = slurp(dir / "t.txt"), s = slurp(dir / "s.csv");
+    REQUIRE(!t.empty());
+    CHECK(t.rfind("# timestamp", 0) == 0);
+    CHECK(t.back() == '\n');
+    REQUIRE(!s.empty());
+    CHECK(s.rfind("seq,utime", 0) == 0);
+    CHECK(std::count(s.begin(), s.end(), '\n') == poseLines(t) + 1);
+    CHECK(!fs::exists(dir / "t.txt.partial"));
   }
 }

@@ -26,6 +26,7 @@
 #include <iostream>
 #include <limits>
 #include <mutex>
+#include <sstream>
 
 using namespace rgbdvo;
 
@@ -68,7 +69,7 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
   --progress           progress (frames done of total, ETA) also when stderr is not a
                        terminal: a plain line every 2 s
   --log-level L, --log-file F   see `rgbdvo --help`
-Exit codes: 0 done (also after SIGINT/SIGTERM: the frame in hand is finished and every output
+Exit codes: 0 done (also after SIGINT/SIGTERM/SIGHUP: the frame in hand is finished and every output
 flushed), 2 usage or config error (every setting and output path is checked before the source
 is opened), 1 runtime error (unreadable input, source failure, LCM unreachable, a failed write:
 disk full, ...; no frame produced a pose; more than one frame and none tracked).
@@ -120,7 +121,9 @@ void addRunInputs(OutputFiles& o, const std::string& spec, const std::string& co
   }
 }
 
-std::string sigName(int s) { return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : std::to_string(s); }
+std::string sigName(int s) {
+  return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : s == SIGHUP ? "SIGHUP" : std::to_string(s);
+}
 
 }  // namespace
 
@@ -343,8 +346,8 @@ static int runCommand(const std::vector<std::string>& argv) {
     rt_ptr = nullptr;
   }
   if (stopper.signalReceived())
-    std::cerr << "rgbdvo run: " << sigName(stopper.signalReceived()) << ": stopped after " << s.counters.processed
-              << " frames; outputs flushed\n";
+    log::console(std::cerr, "rgbdvo run: " + sigName(stopper.signalReceived()) + ": stopped after " +
+                                std::to_string(s.counters.processed) + " frames; outputs flushed\n");
   // Close the files now, so that a failing close is reported too.
   try {
     traj_sink->close();
@@ -381,23 +384,28 @@ static int runCommand(const std::vector<std::string>& argv) {
     outputs.discard();
   }
 
-  std::cout << "source:     " << rt.source().describe() << "\n";
-  printRunSummary(std::cout, s);
+  // The summary goes out in one console write (a closed stdout drops it, counted, see log::console).
+  std::ostringstream out;
+  out << "source:     " << rt.source().describe() << "\n";
+  printRunSummary(out, s);
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) {
     const PublisherStats ps = publisher->stats();
-    std::cout << "lcm:        " << ps.published << " messages published to " << lcm_url_in << " (" << ps.dropped_full
+    out << "lcm:        " << ps.published << " messages published to " << lcm_url_in << " (" << ps.dropped_full
               << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
   }
 #endif
   if (tuner) {
     tuner->shutdown();
-    printOnlineSummary(std::cout, *tuner);
-    if (!params_log.empty()) std::cout << "params log: " << params_log << "\n";
+    printOnlineSummary(out, *tuner);
+    if (!params_log.empty()) out << "params log: " << params_log << "\n";
   }
   // What is on disk, never more: the count of whole lines that reached the file.
-  std::cout << "trajectory: " << traj_path << " (" << traj_sink->posesWritten() << " poses)\n";
-  printAccuracy(std::cout, collector->trajectory(), gt);
+  out << "trajectory: " << traj_path << " (" << traj_sink->posesWritten() << " poses)\n";
+  printAccuracy(out, collector->trajectory(), gt);
+  log::console(std::cout, out.str());
+  if (const unsigned long long d = log::consoleDrops(); d > 0)
+    log::fileOnly(log::Level::kWarning, "rgbdvo run: " + std::to_string(d) + " console writes dropped (closed stdout/stderr)");
   if (!fatal.empty()) throw std::runtime_error(fatal);
   return 0;
 }

@@ -4,6 +4,10 @@
 #include "rgbdvo/version.hpp"
 #include "tools/app/cli.hpp"
 #include "tools/app/log.hpp"
+#include "tools/app/runtime.hpp"
+
+#include <csignal>
+#include <cstring>
 
 #include <exception>
 #include <iostream>
@@ -17,6 +21,17 @@ static void usage(std::ostream& os) {
         "--log-file FILE (append the timestamped log lines there too)\n\ncommands:\n";
   for (const auto& [name, info] : cli::commands()) os << "  " << name << std::string(10 - std::min<size_t>(9, name.size()), ' ') << info.summary << "\n";
 }
+
+// Before any library initializer runs (the executable's .preinit_array): SIGPIPE is ignored, so a
+// closed stdout/stderr pipe turns into failed writes (dropped and counted, log::console) instead
+// of killing the odometry; the commands that stop cleanly on SIGINT/SIGTERM/SIGHUP catch them
+// from here on, so a signal during start-up still gives a clean stop and exit 0.
+static void earlyInit(int argc, char** argv, char**) {
+  std::signal(SIGPIPE, SIG_IGN);
+  if (argc >= 2 && (std::strcmp(argv[1], "run") == 0 || std::strcmp(argv[1], "listen") == 0))
+    rgbdvo::captureStopSignalsEarly();
+}
+__attribute__((section(".preinit_array"), used)) static void (*const kEarlyInit)(int, char**, char**) = earlyInit;
 
 int main(int argc, char** argv) {
   if (argc < 2) {
@@ -72,17 +87,17 @@ int main(int argc, char** argv) {
     return it->second.run(rest);
   } catch (const cli::UsageError& e) {
     const std::string msg = escapeForMessage(e.what(), 1000);
-    std::cerr << "rgbdvo " << name << ": " << msg << "\n";
+    log::console(std::cerr, "rgbdvo " + name + ": " + msg + "\n");
     log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + msg);
     return 2;
   } catch (const ConfigError& e) {  // a settings file the user gave: a usage error too
     const std::string msg = escapeForMessage(e.what(), 1000);
-    std::cerr << "rgbdvo " << name << ": " << msg << "\n";
+    log::console(std::cerr, "rgbdvo " + name + ": " + msg + "\n");
     log::fileOnly(log::Level::kError, "rgbdvo " + name + ": " + msg);
     return 2;
   } catch (const std::exception& e) {
     const std::string msg = escapeForMessage(e.what(), 1000);
-    std::cerr << "rgbdvo " << name << ": error: " << msg << "\n";
+    log::console(std::cerr, "rgbdvo " + name + ": error: " + msg + "\n");
     log::fileOnly(log::Level::kError, "rgbdvo " + name + ": error: " + msg);
     return 1;
   }

@@ -17,6 +17,24 @@ std::mutex g_mu;
 std::ostream* g_stream = &std::cerr;
 std::FILE* g_file = nullptr;
 std::string g_file_path;
+std::atomic<unsigned long long> g_console_drops{0};
+
+// Caller holds g_mu.
+void fileLineLocked(Level l, const std::string& message) {
+  if (!g_file) return;
+  std::fputs(format(l, message).c_str(), g_file);
+  std::fflush(g_file);
+}
+
+// Caller holds g_mu.
+bool consoleLocked(std::ostream& os, const std::string& text) {
+  os << text << std::flush;
+  if (os) return true;
+  os.clear();
+  if (g_console_drops.fetch_add(1) == 0)
+    fileLineLocked(Level::kWarning, "a console write failed (closed pipe or terminal): console output is dropped and counted from here on");
+  return false;
+}
 
 }  // namespace
 
@@ -84,7 +102,7 @@ void write(Level l, const std::string& message) {
   if (!enabled(l)) return;
   const std::string s = format(l, message);
   std::lock_guard<std::mutex> lk(g_mu);
-  if (g_stream) *g_stream << s << std::flush;
+  if (g_stream) consoleLocked(*g_stream, s);
   if (g_file) {
     std::fputs(s.c_str(), g_file);
     std::fflush(g_file);
@@ -94,9 +112,14 @@ void write(Level l, const std::string& message) {
 void fileOnly(Level l, const std::string& message) {
   if (!enabled(l)) return;
   std::lock_guard<std::mutex> lk(g_mu);
-  if (!g_file) return;
-  std::fputs(format(l, message).c_str(), g_file);
-  std::fflush(g_file);
+  fileLineLocked(l, message);
 }
+
+bool console(std::ostream& os, const std::string& text) {
+  std::lock_guard<std::mutex> lk(g_mu);
+  return consoleLocked(os, text);
+}
+
+unsigned long long consoleDrops() { return g_console_drops.load(); }
 
 }  // namespace rgbdvo::log

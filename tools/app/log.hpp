@@ -48,6 +48,14 @@ inline void info(const std::string& m) { write(Level::kInfo, m); }
 inline void warning(const std::string& m) { write(Level::kWarning, m); }
 inline void error(const std::string& m) { write(Level::kError, m); }
 
+/// Writes `text` to a console stream (std::cerr, std::cout) and flushes it. SIGPIPE is ignored
+/// (main), so a closed pipe or terminal makes the write fail instead of killing the process: the
+/// text is dropped and counted, the stream's error state cleared, and the first drop is noted in
+/// the log file. Returns false when dropped.
+bool console(std::ostream& os, const std::string& text);
+/// Console writes dropped so far.
+unsigned long long consoleDrops();
+
 /// Writes the line only to the log file, if any (for lines already printed on a stream of
 /// their own: main()'s one-line errors, LogSink's stream).
 void fileOnly(Level l, const std::string& message);

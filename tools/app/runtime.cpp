@@ -440,18 +440,32 @@ RunSummary Runtime::run() {
 // thread. A handler, unlike a blocked mask, covers threads that libraries started before us.
 namespace {
 std::atomic<int> g_signal_pipe_wr{-1};
+// A signal that came while no SignalStopper existed (captureStopSignalsEarly).
+std::atomic<int> g_early_signal{0};
 extern "C" void onStopSignal(int signo) {
   const int fd = g_signal_pipe_wr.load();
   if (fd >= 0) {
     const unsigned char b = static_cast<unsigned char>(signo);
     [[maybe_unused]] const ssize_t n = ::write(fd, &b, 1);
+  } else {
+    int none = 0;
+    g_early_signal.compare_exchange_strong(none, signo);
   }
 }
+constexpr int kStopSignals[] = {SIGINT, SIGTERM, SIGHUP};
 }  // namespace
+
+void captureStopSignalsEarly() {
+  struct sigaction sa {};
+  sa.sa_handler = onStopSignal;
+  sigemptyset(&sa.sa_mask);
+  sa.sa_flags = SA_RESTART;
+  for (int s : kStopSignals) sigaction(s, &sa, nullptr);
+}
 
 struct SignalStopper::Impl {
   int fds[2] = {-1, -1};
-  struct sigaction old_int {}, old_term {};
+  struct sigaction old[3] {};
   std::thread thread;
 };
 
@@ -467,8 +481,7 @@ SignalStopper::SignalStopper(std::function<void(int)> on_signal) : impl_(std::ma
   sa.sa_handler = onStopSignal;
   sigemptyset(&sa.sa_mask);
   sa.sa_flags = SA_RESTART;
-  sigaction(SIGINT, &sa, &impl_->old_int);
-  sigaction(SIGTERM, &sa, &impl_->old_term);
+  for (int i = 0; i < 3; ++i) sigaction(kStopSignals[i], &sa, &impl_->old[i]);
   impl_->thread = std::thread([this, cb = std::move(on_signal)] {
     for (;;) {
       unsigned char b = 0;
@@ -479,11 +492,15 @@ SignalStopper::SignalStopper(std::function<void(int)> on_signal) : impl_(std::ma
       if (cb) cb(b);
     }
   });
+  // A signal from before this stopper existed (captureStopSignalsEarly) is delivered now.
+  if (const int early = g_early_signal.exchange(0); early != 0) {
+    const unsigned char b = static_cast<unsigned char>(early);
+    [[maybe_unused]] const ssize_t n = ::write(impl_->fds[1], &b, 1);
+  }
 }
 
 SignalStopper::~SignalStopper() {
-  sigaction(SIGINT, &impl_->old_int, nullptr);
-  sigaction(SIGTERM, &impl_->old_term, nullptr);
+  for (int i = 0; i < 3; ++i) sigaction(kStopSignals[i], &impl_->old[i], nullptr);
   const unsigned char zero = 0;
   [[maybe_unused]] const ssize_t n = ::write(impl_->fds[1], &zero, 1);
   impl_->thread.join();

@@ -190,7 +190,14 @@ class Runtime {
   bool ran_ = false;
 };
 
-/// Catches SIGINT and SIGTERM process-wide (the handler only writes to a pipe) and calls
+/// Installs the stop-signal handler (SIGINT, SIGTERM, SIGHUP) before any SignalStopper exists:
+/// a signal that arrives meanwhile is remembered and handed to the first SignalStopper made, so a
+/// command that stops on signals does so whenever in its start-up the signal comes. Only for
+/// commands that make a SignalStopper (otherwise the signal would be swallowed).
+/// Async-signal-safe; callable before main() (from .preinit_array).
+void captureStopSignalsEarly();
+
+/// Catches SIGINT, SIGTERM and SIGHUP process-wide (the handler only writes to a pipe) and calls
 /// `on_signal(signo)` on a dedicated watcher thread, in normal context, for each one. The
 /// destructor restores the previous handlers and joins the watcher. One instance at a time.
 class SignalStopper {

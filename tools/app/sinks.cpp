@@ -95,7 +95,7 @@ void StatsCsvSink::flush() { out_.flush(); }
 void LogSink::emit(int level, const std::string& message) {
   const auto l = static_cast<log::Level>(level);
   if (!log::enabled(l)) return;
-  os_ << log::format(l, message);
+  log::console(os_, log::format(l, message));
   log::fileOnly(l, message);
 }
 
@@ -118,14 +118,14 @@ void LogSink::onWarning(const std::string& message) {
 
 void LogSink::flush() {
   if (warnings_ > max_lines_) emit(static_cast<int>(log::Level::kWarning), std::to_string(warnings_) + " warnings in all");
-  os_.flush();
+  log::console(os_, "");
 }
 
 // -------------------------------------------------------------------------------- ProgressSink
 
 void ProgressSink::onStart(const std::string& source, const CameraIntrinsics&) {
   t0_ = last_ = std::chrono::steady_clock::now();
-  os_ << "rgbdvo: " << source << "\n";
+  log::console(os_, "rgbdvo: " + source + "\n");
 }
 
 std::string ProgressSink::text(uint64_t done, int64_t total, double elapsed_s) {
@@ -159,11 +159,11 @@ void ProgressSink::onFrame(const FrameResult& r, const RunCounters& c) {
   os << (terminal_ ? "\r" : "") << text(done, total_, s) << std::fixed << std::setprecision(1) << "  ok " << n_ok_
      << "  failed " << n_failed_ << "  dropped " << c.dropped << "  skipped " << c.skipped << "  " << r.times.total
      << " ms" << (terminal_ ? "   " : "\n");
-  os_ << os.str() << std::flush;
+  log::console(os_, os.str());
 }
 
 void ProgressSink::flush() {
-  if (printed_ && terminal_) os_ << "\n" << std::flush;
+  if (printed_ && terminal_) log::console(os_, "\n");
   printed_ = false;
 }
 
