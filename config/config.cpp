@@ -1,8 +1,11 @@
 #include "config/config.hpp"
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include "core/text.hpp"
+
+#include <sched.h>
 
 #include <cctype>
 #include <cerrno>
@@ -54,6 +57,31 @@ void refuseDuplicateKeys(const std::string& path, const YAML::Node& n, int depth
   }
 }
 
+// Refuses YAML aliases (*name) before the document is built. yaml-cpp shares an aliased node
+// rather than copying it, but every walk over the tree (refuseDuplicateKeys, the readers) visits
+// it once per reference: ten levels of nine aliases each (a 442-byte file) are 9^10 visits,
+// minutes of work before any error. Settings files have no use for aliases, so the event parser
+// (linear in the text) stops at the first one, naming its line.
+class AliasRefuser : public YAML::EventHandler {
+ public:
+  explicit AliasRefuser(const std::string& path) : path_(path) {}
+  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentEnd() override {}
+  void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+  void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override {
+    throw ConfigError(path_ + ":" + std::to_string(mark.line + 1) +
+                      ": YAML alias (*name): not supported in settings files, expected each value written out");
+  }
+  void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+  void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnSequenceEnd() override {}
+  void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+  void OnMapEnd() override {}
+
+ private:
+  const std::string& path_;
+};
+
 YAML::Node loadFile(const std::string& path) {
   if (const std::string why = regularFileProblem(path); !why.empty()) throw ConfigError(path + ": " + why);
   std::ifstream in(path, std::ios::binary);
@@ -70,6 +98,13 @@ YAML::Node loadFile(const std::string& path) {
   if (text.find('\0') != std::string::npos) throw ConfigError(path + ": contains NUL bytes, expected a YAML text file");
   YAML::Node root;
   try {
+    {
+      std::istringstream in_text(text);
+      YAML::Parser parser(in_text);
+      AliasRefuser refuser(path);
+      while (parser.HandleNextDocument(refuser)) {
+      }
+    }
     root = YAML::Load(text);
   } catch (const YAML::Exception& e) {
     throw ConfigError(path + ":" + std::to_string(e.mark.line + 1) + ": not valid YAML: " + escapeForMessage(e.msg, 160));
@@ -125,6 +160,30 @@ uint64_t asUnsigned64(const std::string& path, const std::string& key, const YAM
   return static_cast<uint64_t>(n);
 }
 
+// online_tuner.cpu: auto, none, or a CPU this process may run on (sched_getaffinity). A CPU the
+// machine does not have is refused here, naming the file and line, instead of the pinning
+// failing silently later.
+std::string cpuSetting(const std::string& path, const YAML::Node& v) {
+  const std::string key = "online_tuner.cpu";
+  const std::string s = asString(path, key, v);
+  if (s == "auto" || s == "none") return s;
+  bool digits = !s.empty() && s.size() <= 6;
+  for (char c : s) digits = digits && std::isdigit(static_cast<unsigned char>(c));
+  if (!digits) throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": expected auto, none or a CPU number");
+  const int cpu = std::stoi(s);
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  if (::sched_getaffinity(0, sizeof set, &set) != 0) return s;  // unknown: the tuner's pinning reports it
+  if (cpu >= CPU_SETSIZE || !CPU_ISSET(cpu, &set)) {
+    std::string usable;
+    for (int c = 0; c < CPU_SETSIZE; ++c)
+      if (CPU_ISSET(c, &set)) usable += (usable.empty() ? "" : ",") + std::to_string(c);
+    throw ConfigError(where(path, v) + ": " + key + " = " + shown(s) + ": this process may run on CPUs " + usable + " (" +
+                      std::to_string(CPU_COUNT(&set)) + " in all), expected auto, none or one of them");
+  }
+  return s;
+}
+
 std::string knownParams() {
   std::string k;
   for (const auto& s : paramTable()) k += (k.empty() ? "" : ", ") + std::string(s.name);
@@ -176,6 +235,7 @@ VoParams paramsFromNode(const std::string& path, const YAML::Node& map, VoParams
 CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
   if (!m.IsMap()) throw ConfigError(where(path, m) + ": camera: expected a map");
   CameraIntrinsics c;
+  bool have_fx = false, have_fy = false, fy_is_fx = false;
   if (m["preset"]) {
     try {
       c = CameraIntrinsics::preset(asString(path, "camera.preset", m["preset"]));
@@ -194,17 +254,31 @@ CameraIntrinsics cameraFromNode(const std::string& path, const YAML::Node& m) {
     }
     if (key == "width") c.width = static_cast<int>(asInteger(path, "camera.width", kv.second, 1, kMaxImageSide));
     else if (key == "height") c.height = static_cast<int>(asInteger(path, "camera.height", kv.second, 1, kMaxImageSide));
-    else if (key == "fx") c.fx = asNumber(path, "camera.fx", kv.second);
-    else if (key == "fy") c.fy = asNumber(path, "camera.fy", kv.second);
+    else if (key == "fx") c.fx = asNumber(path, "camera.fx", kv.second), have_fx = true;
+    else if (key == "fy") {
+      // `fy: fx` says square pixels in so many words (resolved after the loop, whatever the order).
+      if (kv.second.IsScalar() && kv.second.Scalar() == "fx") fy_is_fx = true;
+      else c.fy = asNumber(path, "camera.fy", kv.second);
+      have_fy = true;
+    }
     else if (key == "cx") c.cx = asNumber(path, "camera.cx", kv.second);
     else if (key == "cy") c.cy = asNumber(path, "camera.cy", kv.second);
     else if (key == "depth_scale") c.depth_scale = asNumber(path, "camera.depth_scale", kv.second);
     else if (key == "rolling_shutter_ms") c.rolling_shutter_ms = asNumber(path, "camera.rolling_shutter_ms", kv.second);
     else throw ConfigError(where(path, kv.first) + ": unknown camera key " + shown(key) + " (known: preset, fx, fy, cx, cy, width, height, depth_scale, rolling_shutter_ms, distortion)");
   }
+  if (fy_is_fx) c.fy = c.fx;
   if (std::string err = c.validate(); !err.empty()) throw ConfigError(path + ": " + err);
+  // A focal length is never guessed: without a preset both are given, and an fx that overrides a
+  // preset comes with its fy (else fy would silently stay the default's or the preset's).
+  if (!m["preset"] && !have_fx) throw ConfigError(where(path, m) + ": camera.fx missing: expected the focal length in pixels, or a preset");
+  if (!have_fy && (have_fx || !m["preset"]))
+    throw ConfigError(where(path, m) + ": camera.fy missing: expected fy in pixels, or `fy: fx` for square pixels");
   return c;
 }
+
+// Largest |value| of a T_body_camera translation (m) or angle (degrees).
+constexpr double kMaxExtrinsicValue = 1e6;
 
 // T_body_camera: {translation: [x, y, z], rpy_deg: [roll, pitch, yaw]} (R = Rz Ry Rx) or
 // {translation: [...], quaternion_wxyz: [w, x, y, z]}.
@@ -215,7 +289,18 @@ Eigen::Isometry3d extrinsicFromNode(const std::string& path, const YAML::Node& m
     if (!v.IsSequence() || v.size() != n)
       throw ConfigError(where(path, v) + ": " + key + "." + name + ": expected a list of " + std::to_string(n) + " numbers");
     std::vector<double> out;
-    for (size_t i = 0; i < n; ++i) out.push_back(asNumber(path, key + "." + name, v[i]));
+    for (size_t i = 0; i < n; ++i) {
+      // Finite (asNumber) and of a plausible size: 1e300 m or degrees would turn every published
+      // pose into inf/nan downstream.
+      const double d = asNumber(path, key + "." + name, v[i]);
+      if (!(std::abs(d) <= kMaxExtrinsicValue)) {
+        std::ostringstream os;
+        os << where(path, v[i]) << ": " << key << "." << name << "[" << i << "] = " << d << ": must be in [-"
+           << kMaxExtrinsicValue << ", " << kMaxExtrinsicValue << "]";
+        throw ConfigError(os.str());
+      }
+      out.push_back(d);
+    }
     return out;
   };
   Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
@@ -283,6 +368,7 @@ RunConfig loadRunConfig(const std::string& path) {
   if (!root.IsMap()) throw ConfigError(path + ": expected a map with sections source, camera, params, runtime, lcm, online_tuner");
   const std::filesystem::path dir = std::filesystem::path(path).parent_path();
   RunConfig rc;
+  std::map<std::string, std::string> channel_lines;  // lcm.*_channel key -> "path:line"
   for (const auto& kv : root) {
     const std::string key = keyOf(path, kv.first);
     const YAML::Node& v = kv.second;
@@ -331,6 +417,18 @@ RunConfig loadRunConfig(const std::string& path) {
           return static_cast<int>(asInteger(path, key + "." + k2, v2, lo, hi));
         };
         auto text = [&]() { return asString(path, key + "." + k2, v2); };
+        // An LCM channel name: printable, no blanks (lcm-spy and lcm-logger's regexes would not
+        // tell "A B" from "A"), not empty; remembered with its line for the duplicate check.
+        auto channel = [&]() {
+          const std::string c = text();
+          bool ok = !c.empty() && c.size() <= 63;
+          for (char ch : c) ok = ok && std::isgraph(static_cast<unsigned char>(ch));
+          if (!ok)
+            throw ConfigError(where(path, v2) + ": " + key + "." + k2 + " = " + shown(c) +
+                              ": expected a channel name of 1 to 63 printable characters, no blanks");
+          channel_lines[key + "." + k2] = where(path, v2);
+          return c;
+        };
         auto boolean = [&]() {
           try {
             return v2.as<bool>();
@@ -342,10 +440,10 @@ RunConfig loadRunConfig(const std::string& path) {
         if (full == "runtime.queue_capacity") rc.queue_capacity = integer(1, 1000);
         else if (full == "runtime.realtime") rc.realtime = boolean();
         else if (full == "lcm.url") rc.lcm_url = text();
-        else if (full == "lcm.pose_channel") rc.pose_channel = text();
-        else if (full == "lcm.odometry_channel") rc.odometry_channel = text();
-        else if (full == "lcm.tuning_channel") rc.tuning_channel = text();
-        else if (full == "lcm.info_channel") rc.info_channel = text();
+        else if (full == "lcm.pose_channel") rc.pose_channel = channel();
+        else if (full == "lcm.odometry_channel") rc.odometry_channel = channel();
+        else if (full == "lcm.tuning_channel") rc.tuning_channel = channel();
+        else if (full == "lcm.info_channel") rc.info_channel = channel();
         else if (full == "online_tuner.enabled") rc.online_enabled = boolean();
         else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = integer(1, 100000);
         else if (full == "online_tuner.window") rc.online_window = integer(2, 1000);
@@ -360,7 +458,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
         else if (full == "online_tuner.apply_early") rc.online_apply_early = boolean();
         else if (full == "online_tuner.passed_frames") rc.online_passed_frames = integer(0, 1000);
-        else if (full == "online_tuner.cpu") rc.online_cpu = text();
+        else if (full == "online_tuner.cpu") rc.online_cpu = cpuSetting(path, v2);
         else if (full == "online_tuner.fitness") rc.online_fitness = text();
         else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);
         else if (full == "online_tuner.nice") rc.online_nice = integer(-20, 19);
@@ -371,6 +469,24 @@ RunConfig loadRunConfig(const std::string& path) {
       throw ConfigError(where(path, kv.first) + ": unknown section " + shown(key) + " (known: source, camera, params, T_body_camera, runtime, lcm, online_tuner)");
     }
   }
+  // Two kinds of message on one channel would be decoded as each other by every subscriber.
+  const std::pair<const char*, const std::string*> channels[] = {{"lcm.pose_channel", &rc.pose_channel},
+                                                                 {"lcm.odometry_channel", &rc.odometry_channel},
+                                                                 {"lcm.tuning_channel", &rc.tuning_channel},
+                                                                 {"lcm.info_channel", &rc.info_channel}};
+  for (size_t i = 0; i < 4; ++i)
+    for (size_t j = i + 1; j < 4; ++j)
+      if (*channels[i].second == *channels[j].second) {
+        // Named at the one the file sets (the defaults differ, so one of them is set; the later
+        // one when both are).
+        const bool j_set = channel_lines.count(channels[j].first) > 0;
+        const auto& set = j_set ? channels[j] : channels[i];
+        const auto& other = j_set ? channels[i] : channels[j];
+        const auto it = channel_lines.find(other.first);
+        throw ConfigError(channel_lines.at(set.first) + ": " + set.first + " = " + shown(*set.second) + ": the same as " +
+                          other.first + " (" + (it != channel_lines.end() ? it->second : std::string("default")) +
+                          "), expected a channel of its own");
+      }
   return rc;
 }
 

@@ -76,6 +76,7 @@ void Odometry::reset() {
   provided_.reset();
   last_utime_ = 0;
   map_.clear();
+  no_first_keyframe_why_.clear();
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -610,6 +611,7 @@ struct Odometry::PreparedKeyframe {
   uint64_t seq = 0;
   int params_version = 0;
   bool ok = false;        ///< enough keypoints with depth to serve as the keyframe
+  size_t n_with_depth = 0;  ///< keypoints with depth (of the detection, before anchoring)
   bool detected = false;  ///< AKAZE ran for it here
   Reference k;            ///< selected, synchronised, with covariances; T_world the tracked pose
   Eigen::Isometry3d T_tracked_anchored = Eigen::Isometry3d::Identity();
@@ -643,6 +645,7 @@ std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(cons
     out->times.detect += out->all->detect_ms;
     out->times.depth += out->all->depth_ms;
   }
+  out->n_with_depth = f.size();
   if (f.size() < params_.min_inliers) return out;
   // Moved to its capture time with the motion of its own frame.
   if (pk.velocity_dt_us > 0) syncDepth(f, pk.velocity, pk.velocity_dt_us);
@@ -745,6 +748,13 @@ void Odometry::adoptDueKeyframe(FrameResult* r, Eigen::Isometry3d* T_world_pred)
     adoptKeyframe(std::move(k), std::move(map), prep->T_tracked_anchored, prep->anchors, r, T_world_pred);
     if (first) startAtFirstKeyframe();
     else prev_ = kf_;
+    no_first_keyframe_why_.clear();
+  } else if (!kf_) {
+    // The candidate for the first keyframe had too few keypoints: the frames until one serves
+    // have no reference, and say so (trackKeyframe reports them failed).
+    no_first_keyframe_why_ = "no first keyframe yet: frame " + std::to_string(pk.f.seq) + " had " +
+                             std::to_string(prep->n_with_depth) + " keypoints with depth, need " +
+                             std::to_string(params_.min_inliers);
   }
 }
 
@@ -797,10 +807,17 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     pk.params_version = params_version_;
     pending_ = std::move(pk);
     provided_.reset();
-    r.status = VoStatus::kFirstFrame;
-    r.ref_seq = r.seq;
     r.is_keyframe = true;
     r.T_world_cur = T_world_ref_;
+    if (!no_first_keyframe_why_.empty()) {
+      // An earlier candidate was refused: this frame is the next one, but it has no reference
+      // and no motion estimate, a failure like the paper method's first frames without keypoints.
+      r.status = VoStatus::kInsufficientFeatures;
+      r.reason = no_first_keyframe_why_;
+      return r;
+    }
+    r.status = VoStatus::kFirstFrame;
+    r.ref_seq = r.seq;
     return r;
   }
 

@@ -268,6 +268,7 @@ class Odometry {
   int64_t prev_utime_ = 0;         ///< its capture time
   std::optional<Pending> pending_;
   std::shared_ptr<const PreparedKeyframe> provided_;  ///< handed-in result of the pending keyframe's job
+  std::string no_first_keyframe_why_;  ///< why there is no first keyframe yet ("" = none refused)
   mutable uint64_t detections_ = 0;
   int64_t last_utime_ = 0;
 };

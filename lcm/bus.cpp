@@ -251,7 +251,12 @@ struct LcmPublisher::Impl {
   bool in_flight = false;
   bool stop = false;
   PublisherStats stats;
+  int last_errno = 0;       // errno of the last failed publish (sender thread only)
   std::string write_error;  // first failed write of a log being written
+  // Publishing state for the state callback: failing from the first error until a message goes
+  // out again (then "recovered"), so a lost network is logged at once, not only counted.
+  bool failing = false;
+  std::function<void(const std::string&)> on_state;  // set before the first message
   // Finite-difference state for pose_t.vel / rotation_rate (caller thread only).
   bool have_prev = false;
   int64_t prev_utime = 0;
@@ -281,7 +286,12 @@ struct LcmPublisher::Impl {
   /// Hands one message to LCM, or writes it to the log (a log writer bus). 0 on success.
   template <class Msg>
   int send(const std::string& channel, const Msg& msg) {
-    if (!bus->isLogWriter()) return bus->lcm().publish(channel, &msg);
+    if (!bus->isLogWriter()) {
+      errno = 0;
+      const int rc = bus->lcm().publish(channel, &msg);
+      if (rc != 0) last_errno = errno;
+      return rc;
+    }
     const int n = msg.getEncodedSize();
     std::vector<uint8_t> buf(static_cast<size_t>(std::max(n, 0)));
     if (n < 0 || msg.encode(buf.data(), 0, n) != n) return -1;
@@ -316,6 +326,23 @@ struct LcmPublisher::Impl {
       queued_hint.store(queued_messages, std::memory_order_relaxed);
       stats.published += ok;
       stats.publish_errors += err;
+      // A change of state is reported with the totals so far (the callback runs unlocked).
+      std::string change;
+      if (err > 0 && !failing) {
+        change = "LCM " + bus->url() + ": publishing failed" +
+                 (last_errno ? std::string(" (") + std::strerror(last_errno) + ")" : std::string()) + " on channel " +
+                 (it.is_frame ? channels.pose : it.is_info ? channels.info : channels.tuning) + "; " +
+                 std::to_string(stats.publish_errors) + " publish errors so far";
+        failing = true;
+      } else if (err == 0 && ok > 0 && failing) {
+        change = "LCM " + bus->url() + ": publishing recovered after " + std::to_string(stats.publish_errors) + " publish errors";
+        failing = false;
+      }
+      if (!change.empty() && on_state) {
+        lk.unlock();
+        on_state(change);
+        lk.lock();
+      }
       in_flight = false;
       if (queue.empty()) drained_cv.notify_all();
     }
@@ -472,6 +499,11 @@ bool LcmPublisher::flush(double timeout_s) {
   impl_->cv.notify_one();  // do not wait for the sender's next poll
   return impl_->drained_cv.wait_for(lk, std::chrono::duration<double>(timeout_s),
                                     [&] { return impl_->queue.empty() && !impl_->in_flight; });
+}
+
+void LcmPublisher::onStateChange(std::function<void(const std::string&)> cb) {
+  std::lock_guard<std::mutex> lk(impl_->mu);
+  impl_->on_state = std::move(cb);
 }
 
 std::string LcmPublisher::writeError() const {

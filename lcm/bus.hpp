@@ -18,6 +18,7 @@
 #include <array>
 #include <cstdint>
 #include <cstdio>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <stdexcept>
@@ -143,6 +144,10 @@ class LcmPublisher {
   /// Waits until everything queued has been handed to LCM, at most `timeout_s`. True if drained.
   bool flush(double timeout_s = 2.0);
   PublisherStats stats() const;
+  /// Called on the sending thread when publishing starts failing (the first error, with errno's
+  /// text and the channel) and when it recovers (a message goes out again): one line each, for
+  /// the log. Set before the first publish.
+  void onStateChange(std::function<void(const std::string&)> cb);
   /// The first write error of a file://...?mode=w log ("" = none): the run must then fail.
   std::string writeError() const;
   const LcmChannels& channels() const;

@@ -6,6 +6,7 @@
 #include "test_support.hpp"
 #include "tools/app/outputs.hpp"
 
+#include <sched.h>
 #include <signal.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
@@ -262,4 +263,236 @@ TEST_CASE("SIGTERM early in start-up gives exit 0 and whole, empty outputs", "[s
     CHECK(std::count(s.begin(), s.end(), '\n') == poseLines(t) + 1);
     CHECK(!fs::exists(dir / "t.txt.partial"));
   }
+}
+
+// ------------------------------------------------------------------------------ LCM, listen
+
+namespace {
+bool haveUnshare() {
+  static const bool ok = shell("unshare -rn sh -c \"ip link set lo up && ip route add 224.0.0.0/4 dev lo\"").rc == 0;
+  return ok;
+}
+}  // namespace
+
+TEST_CASE("listen on udpm stops on SIGTERM or SIGINT with its summary and exit 0", "[safety][signals][lcm]") {
+  if (!haveUnshare()) {
+    WARN("skipped: `unshare -rn` is unavailable here (udpm is never tried on the host network)");
+    return;
+  }
+  const auto dir = tempDir("safety_listen");
+  for (const std::string sig : {"TERM", "INT"}) {
+    // Inside a private network namespace with a multicast route on lo; the signal comes once
+    // the handler is installed and LCM waits in select().
+    writeFile(dir / "listen.sh",
+              "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
+                  " listen --quiet --lcm udpm://239.255.76.67:7667?ttl=0 > " + (dir / "out.txt").string() +
+                  " 2>&1 & p=$!\n" + kWaitForHandler + "\nsleep 0.5; kill -" + sig + " $p; wait $p; echo $? > " +
+                  (dir / "rc").string() + "\n");
+    fs::remove(dir / "rc");
+    const Cmd c = shell("unshare -rn sh " + (dir / "listen.sh").string(), 60);
+    const std::string out = slurp(dir / "out.txt");
+    INFO(sig << ": " << c.out << out);
+    CHECK(slurp(dir / "rc") == "0\n");
+    CHECK(out.find("summary: pose=0") != std::string::npos);
+    CHECK(out.find("end=signal") != std::string::npos);
+    CHECK(out.find("receive failed") == std::string::npos);
+  }
+}
+
+TEST_CASE("Losing the LCM network mid-run is logged when it starts and when it recovers, and exits 1", "[safety][lcm]") {
+  if (!haveUnshare()) {
+    WARN("skipped: `unshare -rn` is unavailable here (udpm is never tried on the host network)");
+    return;
+  }
+  const auto dir = tempDir("safety_lcm_lost");
+  writeSmallTumFolder(dir / "tum", 90);
+  // 90 frames at 30 Hz: the multicast route goes away after ~1 s and comes back ~1 s later.
+  writeFile(dir / "run.sh", "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
+                                " run --quiet --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
+                                (dir / "t.txt").string() + " --lcm udpm://239.255.76.67:7667?ttl=0 > " +
+                                (dir / "out.txt").string() + " 2>&1 & p=$!\n"
+                                "sleep 1; ip route del 224.0.0.0/4 dev lo; sleep 0.8; ip route add 224.0.0.0/4 dev lo\n"
+                                "wait $p; echo $? > " + (dir / "rc").string() + "\n");
+  const Cmd c = shell("unshare -rn sh " + (dir / "run.sh").string(), 60);
+  const std::string out = slurp(dir / "out.txt");
+  INFO(c.out << out);
+  CHECK(slurp(dir / "rc") == "1\n");
+  const size_t failed = out.find("publishing failed");
+  CHECK(failed != std::string::npos);
+  CHECK(out.find("publishing recovered after", failed == std::string::npos ? 0 : failed) != std::string::npos);
+  CHECK(out.find("messages could not be published") != std::string::npos);
+  CHECK(poseLines(slurp(dir / "t.txt")) == 90);
+}
+
+// ------------------------------------------------------------------------------ bounded parsing
+
+TEST_CASE("A YAML alias bomb is refused at once, naming its line", "[safety][config]") {
+  const auto dir = tempDir("safety_bomb");
+  // 442 bytes: ten levels, each a list of nine aliases of the level before (9^10 leaves).
+  std::string bomb = "a0: &a0 [x, x, x, x, x, x, x, x, x]\n";
+  for (int i = 1; i < 10; ++i) {
+    const std::string prev = "*a" + std::to_string(i - 1);
+    bomb += "a" + std::to_string(i) + ": &a" + std::to_string(i) + " [";
+    for (int k = 0; k < 9; ++k) bomb += (k ? ", " : "") + prev;
+    bomb += "]\n";
+  }
+  writeFile(dir / "bomb.yaml", bomb);
+  writeSmallTumFolder(dir / "tum", 3);
+  const auto t0 = std::chrono::steady_clock::now();
+  // The old walk took about 10 minutes here: the 60 s timeout turns that into a failure.
+  const Cmd c = shell(exe() + " run --quiet --params " + (dir / "bomb.yaml").string() + " --source tum:" +
+                          (dir / "tum").string() + " --trajectory " + (dir / "t.txt").string(),
+                      60);
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  INFO(c.out);
+  CHECK(c.rc == 2);
+  CHECK(c.out.find("bomb.yaml:2: YAML alias") != std::string::npos);
+  CHECK(s < 10);
+  // The other readers go through the same loader.
+  CHECK_THROWS_WITH(loadCameraFile((dir / "bomb.yaml").string()), Catch::Contains("YAML alias"));
+  CHECK_THROWS_WITH(loadRunConfig((dir / "bomb.yaml").string()), Catch::Contains("YAML alias"));
+}
+
+// ------------------------------------------------------------------------------ settings
+
+namespace {
+RunConfig runcfg(const fs::path& dir, const std::string& text) {
+  writeFile(dir / "r.yaml", text);
+  return loadRunConfig((dir / "r.yaml").string());
+}
+}  // namespace
+
+TEST_CASE("LCM channel names: empty, blank or shared ones are refused naming file, line and key", "[safety][config]") {
+  const auto dir = tempDir("safety_channels");
+  CHECK_THROWS_WITH(runcfg(dir, "lcm:\n  pose_channel: \"\"\n"), Catch::Contains("r.yaml:2: lcm.pose_channel = '': expected a channel name"));
+  CHECK_THROWS_WITH(runcfg(dir, "lcm:\n  tuning_channel: \"A B\"\n"), Catch::Contains("r.yaml:2: lcm.tuning_channel = 'A B'"));
+  CHECK_THROWS_WITH(runcfg(dir, "lcm:\n  info_channel: \" \"\n"), Catch::Contains("lcm.info_channel = ' '"));
+  CHECK_THROWS_WITH(runcfg(dir, "lcm:\n  pose_channel: X\n  odometry_channel: X\n"),
+                    Catch::Contains("r.yaml:3: lcm.odometry_channel = 'X': the same as lcm.pose_channel (") &&
+                        Catch::Contains("r.yaml:2), expected a channel of its own"));
+  CHECK_THROWS_WITH(runcfg(dir, "lcm:\n  tuning_channel: RGBDVO_POSE\n"),
+                    Catch::Contains("r.yaml:2: lcm.tuning_channel = 'RGBDVO_POSE': the same as lcm.pose_channel (default)"));
+  const RunConfig ok = runcfg(dir, "lcm:\n  pose_channel: P\n  odometry_channel: O\n");
+  CHECK(ok.pose_channel == "P");
+  CHECK(ok.odometry_channel == "O");
+  // From the command line too: exit 2 before any source is opened.
+  writeFile(dir / "r.yaml", "lcm:\n  pose_channel: \"\"\n");
+  const Cmd c = shell(exe() + " run --config " + (dir / "r.yaml").string() + " --source synth:textured --frames 2 --trajectory " +
+                      (dir / "t.txt").string());
+  INFO(c.out);
+  CHECK(c.rc == 2);
+  CHECK(c.out.find("lcm.pose_channel") != std::string::npos);
+}
+
+TEST_CASE("T_body_camera with absurd values is refused", "[safety][config]") {
+  const auto dir = tempDir("safety_extrinsic");
+  CHECK_THROWS_WITH(runcfg(dir, "T_body_camera:\n  translation: [1e300, 0, 0]\n  rpy_deg: [0, 0, 0]\n"),
+                    Catch::Contains("r.yaml:2: T_body_camera.translation[0] = 1e+300: must be in [-1e+06, 1e+06]"));
+  CHECK_THROWS_WITH(runcfg(dir, "T_body_camera:\n  translation: [0, 0, 0]\n  rpy_deg: [0, -2e6, 0]\n"),
+                    Catch::Contains("T_body_camera.rpy_deg[1]"));
+  CHECK_THROWS_WITH(runcfg(dir, "T_body_camera:\n  translation: [0, .nan, 0]\n  rpy_deg: [0, 0, 0]\n"),
+                    Catch::Contains("expected a finite number"));
+  CHECK_NOTHROW(runcfg(dir, "T_body_camera:\n  translation: [0.1, 0, 0.3]\n  rpy_deg: [-90, 0, -90]\n"));
+}
+
+TEST_CASE("online_tuner.cpu beyond the CPUs this process may use is refused", "[safety][config]") {
+  const auto dir = tempDir("safety_cpu");
+  cpu_set_t set;
+  CPU_ZERO(&set);
+  REQUIRE(::sched_getaffinity(0, sizeof set, &set) == 0);
+  int usable = -1, unusable = -1;
+  for (int c = 0; c < CPU_SETSIZE; ++c) {
+    if (CPU_ISSET(c, &set) && usable < 0) usable = c;
+    if (!CPU_ISSET(c, &set) && unusable < 0) unusable = c;
+  }
+  REQUIRE(usable >= 0);
+  REQUIRE(unusable >= 0);
+  CHECK_THROWS_WITH(runcfg(dir, "online_tuner:\n  cpu: " + std::to_string(unusable) + "\n"),
+                    Catch::Contains("r.yaml:2: online_tuner.cpu = '" + std::to_string(unusable) + "': this process may run on CPUs"));
+  CHECK_THROWS_WITH(runcfg(dir, "online_tuner:\n  cpu: 1.5\n"), Catch::Contains("expected auto, none or a CPU number"));
+  CHECK(runcfg(dir, "online_tuner:\n  cpu: " + std::to_string(usable) + "\n").online_cpu == std::to_string(usable));
+  CHECK(runcfg(dir, "online_tuner:\n  cpu: none\n").online_cpu == "none");
+}
+
+TEST_CASE("A camera file gives fy, or says fy: fx", "[safety][config]") {
+  const auto dir = tempDir("safety_fy");
+  const std::string rest = "cx: 79.5\ncy: 59.5\nwidth: 160\nheight: 120\n";
+  writeFile(dir / "c.yaml", "fx: 131.25\n" + rest);
+  CHECK_THROWS_WITH(loadCameraFile((dir / "c.yaml").string()), Catch::Contains("c.yaml:1: camera.fy missing"));
+  writeFile(dir / "c.yaml", "fx: 131.25\nfy: fx\n" + rest);
+  CHECK(loadCameraFile((dir / "c.yaml").string()).fy == 131.25);
+  writeFile(dir / "c.yaml", "fy: fx\nfx: 140\n" + rest);
+  CHECK(loadCameraFile((dir / "c.yaml").string()).fy == 140);
+  writeFile(dir / "c.yaml", "fy: 131.25\n" + rest);
+  CHECK_THROWS_WITH(loadCameraFile((dir / "c.yaml").string()), Catch::Contains("camera.fx missing"));
+  // A preset gives both; overriding its fx alone would leave the preset's fy.
+  writeFile(dir / "c.yaml", "preset: tum_fr1\n");
+  CHECK(loadCameraFile((dir / "c.yaml").string()).fy == CameraIntrinsics::preset("tum_fr1").fy);
+  writeFile(dir / "c.yaml", "preset: tum_fr1\nfx: 500\n");
+  CHECK_THROWS_WITH(loadCameraFile((dir / "c.yaml").string()), Catch::Contains("camera.fy missing"));
+  // The same rule under a run config's camera: section.
+  CHECK_THROWS_WITH(runcfg(dir, "camera:\n  fx: 131.25\n  cx: 79.5\n  cy: 59.5\n"), Catch::Contains("camera.fy missing"));
+  // The shipped run configuration still loads.
+  CHECK_NOTHROW(loadRunConfig(std::string(RGBDVO_SOURCE_DIR) + "/config/rgbdvo.yaml"));
+}
+
+// ------------------------------------------------------------------------------ loud failures
+
+TEST_CASE("A log file on /dev/full: the failed write is reported and the run exits 1", "[safety][outputs]") {
+  const auto dir = tempDir("safety_devfull");
+  writeSmallTumFolder(dir / "tum", 3);
+  const Cmd c = shell(exe() + " run --quiet --source tum:" + (dir / "tum").string() + " --trajectory " + (dir / "t.txt").string() +
+                      " --log-file /dev/full");
+  INFO(c.out);
+  CHECK(c.rc == 1);
+  CHECK(c.out.find("log file '/dev/full': write failed: No space left on device") != std::string::npos);
+}
+
+TEST_CASE("A VO that never gets a first keyframe says why and counts those frames failed", "[safety][vo]") {
+  const auto dir = tempDir("safety_no_ref");
+  writeSmallTumFolder(dir / "tum", 6);
+  // No frame can have 10000 keypoints with depth: no candidate ever becomes the first keyframe.
+  writeFile(dir / "p.yaml", "method: keyframe\ntrack_flow: 1\nkeyframe_delay: 1\nmin_inliers: 10000\n");
+  const Cmd c = shell(exe() + " run --params " + (dir / "p.yaml").string() + " --source tum:" + (dir / "tum").string() +
+                      " --trajectory " + (dir / "t.txt").string() + " --stats " + (dir / "s.csv").string());
+  INFO(c.out);
+  CHECK(c.rc == 1);  // more than one frame and none tracked
+  // The first frame publishes the initial pose; the five after it have no reference.
+  CHECK(c.out.find("6 processed of 6 captured; 5 failed") != std::string::npos);
+  const std::string stats = slurp(dir / "s.csv");
+  INFO(stats);
+  std::istringstream is(stats);
+  std::string line;
+  std::getline(is, line);  // header
+  int rows = 0, explained = 0;
+  while (std::getline(is, line)) {
+    ++rows;
+    if (line.find("INSUFFICIENT_FEATURES") != std::string::npos &&
+        line.find("no first keyframe yet: frame ") != std::string::npos && line.find("need 10000") != std::string::npos)
+      ++explained;
+  }
+  CHECK(rows == 6);
+  CHECK(explained == 5);
+}
+
+TEST_CASE("eval refuses an estimate with unsorted or repeated stamps in one line", "[safety][eval]") {
+  const auto dir = tempDir("safety_eval_order");
+  std::string gt;
+  for (int i = 0; i < 6; ++i) gt += std::to_string(1 + i * 0.1) + " " + std::to_string(0.01 * i) + " 0 0 0 0 0 1\n";
+  writeFile(dir / "gt.txt", gt);
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.2 0 0 0 0 0 0 1\n", "pose 3 has timestamp 1.100000, the same as pose 2 (1.100000)"},
+      {"1.0 0 0 0 0 0 0 1\n1.2 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.3 0 0 0 0 0 0 1\n", "pose 3 has timestamp 1.100000, before pose 2 (1.200000)"},
+  };
+  for (const auto& [est, expected] : cases) {
+    writeFile(dir / "est.txt", est);
+    const Cmd c = shell(exe() + " eval --gt " + (dir / "gt.txt").string() + " --est " + (dir / "est.txt").string());
+    INFO(c.out);
+    CHECK(c.rc == 1);
+    CHECK(c.out.find(expected) != std::string::npos);
+    CHECK(c.out.find("expected strictly increasing timestamps") != std::string::npos);
+    CHECK(std::count(c.out.begin(), c.out.end(), '\n') == 1);
+  }
+  writeFile(dir / "est.txt", "1.0 0 0 0 0 0 0 1\n1.1 0 0 0 0 0 0 1\n1.2 0 0 0 0 0 0 1\n");
+  CHECK(shell(exe() + " eval --gt " + (dir / "gt.txt").string() + " --est " + (dir / "est.txt").string()).rc == 0);
 }

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -211,6 +212,16 @@ int runEval(const std::vector<std::string>& argv) {
   }
   const Trajectory gt = readTumTrajectory(gt_path);
   const Trajectory est = readTumTrajectory(est_path);
+  // Association pairs each ground-truth pose with the estimate nearest in time: an estimate out of
+  // order or with a stamp twice would be matched twice (a duplicate counted twice in the ATE).
+  for (size_t i = 1; i < est.size(); ++i)
+    if (!(est[i].t_s > est[i - 1].t_s)) {
+      std::ostringstream os;
+      os << std::fixed << std::setprecision(6) << "--est " << est_path << ": pose " << i + 1 << " has timestamp " << est[i].t_s
+         << (est[i].t_s == est[i - 1].t_s ? ", the same as" : ", before") << " pose " << i << " (" << est[i - 1].t_s
+         << "): expected strictly increasing timestamps";
+      throw std::runtime_error(os.str());
+    }
   const AteResult ate = computeAte(gt, est, max_dt);
   const RpeResult rpe = by_time ? computeRpeSeconds(gt, est, delta_s, max_dt, rpe_error)
                                 : computeRpeFrames(gt, est, static_cast<int>(delta_frames), max_dt, args.flag("all-pairs"), rpe_error);

@@ -6,6 +6,8 @@
 #include "tools/app/runtime.hpp"
 
 #include <atomic>
+#include <cerrno>
+#include <cstring>
 #include <chrono>
 #include <cstdio>
 #include <iomanip>
@@ -120,13 +122,19 @@ static int listenCommand(const std::vector<std::string>& argv) {
     std::cout << "listening on " << url << " (" << ch.pose << ", " << ch.odometry << ", " << ch.tuning << ")\n"
               << std::flush;
   while (!stop.load()) {
+    errno = 0;
     const int rc = listener.handle(100);
+    const int err = errno;
     if (rc < 0) {
       if (bus->isLogReader()) {
         log_ended = true;
         break;
       }
-      throw std::runtime_error("LCM " + url + ": receive failed");
+      // A signal interrupts LCM's wait (select: EINTR, whatever SA_RESTART says): the stop
+      // signal's watcher sets `stop` a moment later, and the loop ends with the summary. Any
+      // other interruption is not an error either.
+      if (err == EINTR || stop.load()) continue;
+      throw std::runtime_error("LCM " + url + ": receive failed" + (err ? std::string(": ") + std::strerror(err) : ""));
     }
     const auto now = Clock::now();
     const double t_s = std::chrono::duration<double>(now - t0).count();

@@ -264,6 +264,8 @@ static int runCommand(const std::vector<std::string>& argv) {
     LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel, cfg.info_channel};
     publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
     publisher->setBodyFrame(cfg.T_body_camera);
+    // Losing the network is loud: the first failure and each recovery are logged at once.
+    publisher->onStateChange([](const std::string& m) { log::warning(m); });
   }
 #else
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
@@ -393,6 +395,10 @@ static int runCommand(const std::vector<std::string>& argv) {
     const PublisherStats ps = publisher->stats();
     out << "lcm:        " << ps.published << " messages published to " << lcm_url_in << " (" << ps.dropped_full
               << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
+    // Messages that never reached LCM: the "LCM unreachable" of the exit codes, the outputs kept.
+    if (ps.publish_errors > 0 && fatal.empty())
+      fatal = "LCM " + lcm_url_in + ": " + std::to_string(ps.publish_errors) + " of " +
+              std::to_string(ps.published + ps.publish_errors) + " messages could not be published";
   }
 #endif
   if (tuner) {

@@ -84,7 +84,13 @@ int main(int argc, char** argv) {
       }
     }
     log::debug("rgbdvo " + std::string(kVersion) + " " + name);
-    return it->second.run(rest);
+    const int rc = it->second.run(rest);
+    // A log file that could not be written (full disk, /dev/full) is a failed output.
+    if (const std::string e = log::fileError(); !e.empty()) {
+      log::console(std::cerr, "rgbdvo " + name + ": error: " + escapeForMessage(e, 1000) + "\n");
+      return rc == 0 ? 1 : rc;
+    }
+    return rc;
   } catch (const cli::UsageError& e) {
     const std::string msg = escapeForMessage(e.what(), 1000);
     log::console(std::cerr, "rgbdvo " + name + ": " + msg + "\n");

@@ -18,13 +18,23 @@ std::ostream* g_stream = &std::cerr;
 std::FILE* g_file = nullptr;
 std::string g_file_path;
 std::atomic<unsigned long long> g_console_drops{0};
+std::string g_file_error;  // the first failed write to the log file ("" = none)
+
+// Caller holds g_mu. Writes and flushes; the first failure (disk full, /dev/full, EIO) is kept
+// for fileError(), so that the command can report it and fail instead of logging into the void.
+void fileWriteLocked(const std::string& text) {
+  if (!g_file) return;
+  errno = 0;
+  const bool ok = std::fputs(text.c_str(), g_file) >= 0 && std::fflush(g_file) == 0;
+  if (!ok) {
+    if (g_file_error.empty())
+      g_file_error = "log file '" + g_file_path + "': write failed: " + std::strerror(errno ? errno : EIO);
+    std::clearerr(g_file);
+  }
+}
 
 // Caller holds g_mu.
-void fileLineLocked(Level l, const std::string& message) {
-  if (!g_file) return;
-  std::fputs(format(l, message).c_str(), g_file);
-  std::fflush(g_file);
-}
+void fileLineLocked(Level l, const std::string& message) { fileWriteLocked(format(l, message)); }
 
 // Caller holds g_mu.
 bool consoleLocked(std::ostream& os, const std::string& text) {
@@ -74,10 +84,16 @@ void setFile(const std::string& path) {
   if (g_file) std::fclose(g_file);
   g_file = nullptr;
   g_file_path.clear();
+  g_file_error.clear();
   if (path.empty()) return;
   g_file = std::fopen(path.c_str(), "a");
   if (g_file) g_file_path = path;
   if (!g_file) throw std::runtime_error("log file '" + path + "': cannot open for appending: " + std::strerror(errno));
+}
+
+std::string fileError() {
+  std::lock_guard<std::mutex> lk(g_mu);
+  return g_file_error;
 }
 
 std::string filePath() {
@@ -103,10 +119,7 @@ void write(Level l, const std::string& message) {
   const std::string s = format(l, message);
   std::lock_guard<std::mutex> lk(g_mu);
   if (g_stream) consoleLocked(*g_stream, s);
-  if (g_file) {
-    std::fputs(s.c_str(), g_file);
-    std::fflush(g_file);
-  }
+  fileWriteLocked(s);
 }
 
 void fileOnly(Level l, const std::string& message) {

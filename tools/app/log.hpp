@@ -56,6 +56,10 @@ bool console(std::ostream& os, const std::string& text);
 /// Console writes dropped so far.
 unsigned long long consoleDrops();
 
+/// The first failed write to the log file: "log file 'PATH': write failed: <errno text>", or ""
+/// (main() reports it and exits 1).
+std::string fileError();
+
 /// Writes the line only to the log file, if any (for lines already printed on a stream of
 /// their own: main()'s one-line errors, LogSink's stream).
 void fileOnly(Level l, const std::string& message);
