@@ -69,10 +69,15 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
   --progress           progress (frames done of total, ETA) also when stderr is not a
                        terminal: a plain line every 2 s
   --log-level L, --log-file F   see `rgbdvo --help`
-Exit codes: 0 done (also after SIGINT/SIGTERM/SIGHUP: the frame in hand is finished and every output
-flushed), 2 usage or config error (every setting and output path is checked before the source
-is opened), 1 runtime error (unreadable input, source failure, LCM unreachable, a failed write:
-disk full, ...; no frame produced a pose; more than one frame and none tracked).
+Outputs: one equal to an input or to another output is refused (exit 2, naming both); each is
+written as NAME.partial and renamed into place at the end, so a run that fails before its
+first frame leaves the previous files. Signals: SIGINT/SIGTERM/SIGHUP at any moment finish the
+frame in hand and put whole outputs in place (a second one: exit 130 at once, written lines
+kept); SIGPIPE is ignored, a closed stdout/stderr only drops console lines (counted in the log).
+Exit codes: 0 done (also after a stop signal), 2 usage or config error (every setting and
+output path is checked before the source is opened), 1 runtime error (unreadable input, source
+failure, LCM unreachable or publishing failed, a failed write: disk full, log file, ...; no frame
+produced a pose; more than one frame and none tracked).
 )";
 
 // The log file of a file:// URL that writes (mode=w or mode=a), else "".
