@@ -306,12 +306,16 @@ TEST_CASE("Losing the LCM network mid-run is logged when it starts and when it r
   }
   const auto dir = tempDir("safety_lcm_lost");
   writeSmallTumFolder(dir / "tum", 90);
-  // 90 frames at 30 Hz: the multicast route goes away after ~1 s and comes back ~1 s later.
+  // 90 frames at 30 Hz: the multicast route goes away once 10 poses are written (LCM is then
+  // publishing) and comes back 0.6 s later, with frames still to come.
   writeFile(dir / "run.sh", "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
                                 " run --quiet --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
                                 (dir / "t.txt").string() + " --lcm udpm://239.255.76.67:7667?ttl=0 > " +
                                 (dir / "out.txt").string() + " 2>&1 & p=$!\n"
-                                "sleep 1; ip route del 224.0.0.0/4 dev lo; sleep 0.8; ip route add 224.0.0.0/4 dev lo\n"
+                                "i=0; while [ \"$(grep -vc \"^#\" " + (dir / "t.txt.partial").string() +
+                                " 2>/dev/null)\" -lt 10 ] 2>/dev/null || [ ! -e " + (dir / "t.txt.partial").string() +
+                                " ]; do i=$((i+1)); [ $i -gt 2000 ] && break; sleep 0.01; done\n"
+                                "ip route del 224.0.0.0/4 dev lo; sleep 0.6; ip route add 224.0.0.0/4 dev lo\n"
                                 "wait $p; echo $? > " + (dir / "rc").string() + "\n");
   const Cmd c = shell("unshare -rn sh " + (dir / "run.sh").string(), 60);
   const std::string out = slurp(dir / "out.txt");
