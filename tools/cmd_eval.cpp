@@ -2,12 +2,14 @@
 #include "core/metrics.hpp"
 #include "core/trajectory.hpp"
 #include "tools/app/cli.hpp"
+#include "tools/app/outputs.hpp"
 #include "tools/app/run_eval.hpp"
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <sstream>
 #include <stdexcept>
@@ -200,8 +202,26 @@ int runEval(const std::vector<std::string>& argv) {
   const RpeError rpe_error = rpe_error_name == "paper" ? RpeError::kPaper : RpeError::kTumScript;
   if (delta_frames > 1000000000LL) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": too large");
 
+  if (args.has("plot")) {
+    // The plot is the one output: never one of the inputs.
+    OutputFiles files;
+    files.addInput("--gt", gt_path);
+    files.addInput("--est", est_path);
+    files.addOutput("--plot", args.get("plot"), true);
+    files.check();
+  }
   const Trajectory gt = readTumTrajectory(gt_path);
   const Trajectory est = readTumTrajectory(est_path);
+  // Association pairs each ground-truth pose with the estimate nearest in time: an estimate out of
+  // order or with a stamp twice would be matched twice (a duplicate counted twice in the ATE).
+  for (size_t i = 1; i < est.size(); ++i)
+    if (!(est[i].t_s > est[i - 1].t_s)) {
+      std::ostringstream os;
+      os << std::fixed << std::setprecision(6) << "--est " << est_path << ": pose " << i + 1 << " has timestamp " << est[i].t_s
+         << (est[i].t_s == est[i - 1].t_s ? ", the same as" : ", before") << " pose " << i << " (" << est[i - 1].t_s
+         << "): expected strictly increasing timestamps";
+      throw std::runtime_error(os.str());
+    }
   const AteResult ate = computeAte(gt, est, max_dt);
   const RpeResult rpe = by_time ? computeRpeSeconds(gt, est, delta_s, max_dt, rpe_error)
                                 : computeRpeFrames(gt, est, static_cast<int>(delta_frames), max_dt, args.flag("all-pairs"), rpe_error);

@@ -32,6 +32,9 @@ void setStream(std::ostream* os);
 /// path and the reason when it cannot be opened. An empty path closes the file.
 void setFile(const std::string& path);
 
+/// The path given to setFile ("" when none).
+std::string filePath();
+
 /// "2026-12-16T14:30:01.123Z" (UTC, milliseconds).
 std::string timestamp();
 
@@ -44,6 +47,18 @@ inline void debug(const std::string& m) { write(Level::kDebug, m); }
 inline void info(const std::string& m) { write(Level::kInfo, m); }
 inline void warning(const std::string& m) { write(Level::kWarning, m); }
 inline void error(const std::string& m) { write(Level::kError, m); }
+
+/// Writes `text` to a console stream (std::cerr, std::cout) and flushes it. SIGPIPE is ignored
+/// (main), so a closed pipe or terminal makes the write fail instead of killing the process: the
+/// text is dropped and counted, the stream's error state cleared, and the first drop is noted in
+/// the log file. Returns false when dropped.
+bool console(std::ostream& os, const std::string& text);
+/// Console writes dropped so far.
+unsigned long long consoleDrops();
+
+/// The first failed write to the log file: "log file 'PATH': write failed: <errno text>", or ""
+/// (main() reports it and exits 1).
+std::string fileError();
 
 /// Writes the line only to the log file, if any (for lines already printed on a stream of
 /// their own: main()'s one-line errors, LogSink's stream).
