@@ -40,13 +40,16 @@ install_missing() {
   fi
 }
 
-# The Python example listener (tools/listen.py) and its test use PyPI's LCM bindings in a venv
-# under the build folder. The wheel carries its own liblcm.so.1: Python only, never linked by C++.
+# The Python tools (tools/listen.py, lcm2mcap.py, mcap_listen.py, live_view.py) and their tests
+# run in a venv under the build folder with PyPI's LCM bindings (the wheel carries its own
+# liblcm.so.1: Python only, never linked by C++), mcap + mcap-ros2-support (the MCAP writer and
+# ROS 2 CDR codec, no ROS install) and matplotlib (the live view).
+py_pkgs=('lcm==1.5.*' 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<1' 'matplotlib>=3.6')
 python_env() {
   local py="$build_dir/pyenv/bin/python"
-  if [ ! -x "$py" ] || ! "$py" -c 'import lcm' 2>/dev/null; then
-    python3 -m venv "$build_dir/pyenv"
-    "$build_dir/pyenv/bin/pip" install -q --disable-pip-version-check 'lcm==1.5.*'
+  if [ ! -x "$py" ] || ! "$py" -c 'import lcm, mcap, mcap_ros2, matplotlib' 2>/dev/null; then
+    [ -x "$py" ] || python3 -m venv "$build_dir/pyenv"
+    "$build_dir/pyenv/bin/pip" install -q --disable-pip-version-check "${py_pkgs[@]}"
   fi
 }
 
