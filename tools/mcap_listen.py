@@ -4,7 +4,7 @@
     build/pyenv/bin/python tools/mcap_listen.py /tmp/run.mcap
     build/pyenv/bin/python tools/mcap_listen.py /tmp/run.mcap --tum /tmp/camera.txt   # TUM trajectory back
 
-Decodes with mcap-ros2-support's reader (the schemas come from the file itself, no ROS install
+Decodes with mcap's reader and mcap-ros2-support's CDR decoder (the schemas come from the file itself, no ROS install
 needed). Prints one line per second of message time (latest pose, frame status, keyframes,
 latest tuning event) and, at the end, one `summary:` line of key=value pairs. --tum writes the
 camera trajectory (T_world_cam, what `rgbdvo run --trajectory` writes) recovered from the body
@@ -36,7 +36,8 @@ def main():
     args = ap.parse_args()
     prog = "mcap_listen.py"
     try:
-        from mcap_ros2.reader import read_ros2_messages
+        from mcap.reader import make_reader
+        from mcap_ros2.decoder import DecoderFactory
     except ImportError:
         sys.exit(f"{prog}: mcap-ros2-support is missing: pip install mcap mcap-ros2-support (in a venv)")
     if not os.path.isfile(args.mcap):
@@ -50,8 +51,10 @@ def main():
     traj = []  # (utime, T_odom_base_link)
     last_print = None
     try:
-        for m in read_ros2_messages(args.mcap):
-            topic, msg = m.channel.topic, m.ros_msg
+        f = open(args.mcap, "rb")
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        for _schema, channel, _message, msg in reader.iter_decoded_messages():
+            topic = channel.topic
             if topic == "/rgbdvo/odometry":
                 n["odometry"] += 1
                 odo = msg

@@ -11,7 +11,8 @@ file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
 foreach(t ${tests})
   get_filename_component(name ${t} NAME)
   add_test(NAME "python: ${name}"
-    COMMAND bash ${run_py} ${RGBDVO_PYENV_PYTHON} ${t} --rgbdvo $<TARGET_FILE:rgbdvo> --types ${RGBDVO_LCM_GEN_DIR}/python)
+    COMMAND bash ${run_py} ${RGBDVO_PYENV_PYTHON} ${t} --rgbdvo $<TARGET_FILE:rgbdvo> --types ${RGBDVO_LCM_GEN_DIR}/python
+            --data ${RGBDVO_DEFAULT_DATA})
   # MPLBACKEND: no display in ctest; RGBDVO_DATA passes through (tests on the shared TUM subsets).
   set_tests_properties("python: ${name}" PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 ENVIRONMENT "MPLBACKEND=Agg")
 endforeach()

@@ -57,12 +57,24 @@ def assert_pose_close(tc, got_t, got_q, want_t, want_q, what, tol=2e-6):
         tc.assertAlmostEqual(s * a, b, delta=tol, msg=f"{what}: quaternion {got_q} vs {want_q}")
 
 
+def read_ros2_messages(path):
+    """Every message of an MCAP file, decoded by mcap's reader with mcap-ros2-support's CDR
+    decoder (from the schemas in the file), as objects with .channel, .ros_msg, .log_time_ns."""
+    from types import SimpleNamespace
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        return [SimpleNamespace(channel=c, ros_msg=d, log_time_ns=m.log_time)
+                for _s, c, m, d in reader.iter_decoded_messages()]
+
+
 def run(cmd, **kw):
     return subprocess.run(cmd, capture_output=True, text=True, timeout=300, **kw)
 
 
 class RunLogToMcap(unittest.TestCase):
-    """rgbdvo run -> LCM file log -> lcm2mcap -> read_ros2_messages == the trajectory file."""
+    """rgbdvo run -> LCM file log -> lcm2mcap -> mcap reader + mcap_ros2 decoder == the trajectory file."""
 
     @classmethod
     def setUpClass(cls):
@@ -84,7 +96,6 @@ class RunLogToMcap(unittest.TestCase):
         if r.returncode != 0:
             raise AssertionError(f"lcm2mcap.py failed ({r.returncode}): {r.stderr}")
         cls.convert_out = r.stdout
-        from mcap_ros2.reader import read_ros2_messages
         cls.by_topic = {}
         for m in read_ros2_messages(cls.mcap):
             cls.by_topic.setdefault(m.channel.topic, []).append(m)
@@ -198,13 +209,242 @@ class RunLogToMcap(unittest.TestCase):
         self.assertEqual(len(read_tum(out)), 40)
 
 
+def data_root():
+    """$RGBDVO_DATA, else --data (ctest passes ../shared/data beside the source tree, as to the C++ tests)."""
+    return os.environ.get("RGBDVO_DATA") or ARGS.data
+
+
+class TumRunToMcap(unittest.TestCase):
+    """The same chain on the shared real frames (fr1_desk_9f), skipped when they are absent."""
+
+    def test_real_frames_poses_and_counts(self):
+        folder = os.path.join(data_root(), "tum_fr1_desk_9f")
+        if not os.path.isfile(os.path.join(folder, "rgb.txt")):
+            self.skipTest(f"no {folder} (set RGBDVO_DATA)")
+        from lcm2mcap import compose, inverse
+        with tempfile.TemporaryDirectory(prefix="rgbdvo_mcap_") as d:
+            traj, log, out = (os.path.join(d, n) for n in ("t.txt", "r.lcmlog", "r.mcap"))
+            r = run([ARGS.rgbdvo, "run", "--source", f"tum:{folder}", "--trajectory", traj,
+                     "--lcm", f"file://{log}?mode=w", "--quiet"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = run([sys.executable, os.path.join(TOOLS, "lcm2mcap.py"), log, out, "--types", ARGS.types])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            by = {}
+            for m in read_ros2_messages(out):
+                by.setdefault(m.channel.topic, []).append(m.ros_msg)
+            want = read_tum(traj)
+            self.assertGreater(len(want), 1)
+            for topic in ("/rgbdvo/odometry", "/rgbdvo/pose", "/tf", "/rgbdvo/status"):
+                self.assertEqual(len(by[topic]), len(want), topic)
+            self.assertEqual(len(by["/tf_static"]), 1)
+            tf = by["/tf_static"][0].transforms[0].transform
+            T_bc = ((tf.translation.x, tf.translation.y, tf.translation.z),
+                    (tf.rotation.x, tf.rotation.y, tf.rotation.z, tf.rotation.w))
+            for i, (msg, (t_s, t, q)) in enumerate(zip(by["/rgbdvo/odometry"], want)):
+                self.assertAlmostEqual(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9, t_s, delta=1e-6)
+                p, o = msg.pose.pose.position, msg.pose.pose.orientation
+                cam = compose(compose(inverse(T_bc), ((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))), T_bc)
+                assert_pose_close(self, cam[0], cam[1], t, q, f"fr1_desk_9f frame {i}")
+
+
+# --- covariance propagation, checked against numerical Jacobians of the poses it describes ------
+def perturb(delta, T):
+    """D(delta) * T: rotation exp(phi) about the origin of T's parent, then translation rho."""
+    from lcm2mcap import compose
+    return compose(((delta[0], delta[1], delta[2]), qexp(delta[3:])), T)
+
+
+def qexp(phi):
+    a = math.sqrt(sum(v * v for v in phi))
+    if a < 1e-15:
+        return (phi[0] / 2, phi[1] / 2, phi[2] / 2, 1.0)
+    s = math.sin(a / 2) / a
+    return (phi[0] * s, phi[1] * s, phi[2] * s, math.cos(a / 2))
+
+
+def ros_error(T_true, T):
+    """ROS's pose error: position difference and rotation vector of R_true R^T (parent's axes)."""
+    from lcm2mcap import compose, inverse, qlog
+    rot = qlog(compose(T_true, inverse(T))[1])
+    return [a - b for a, b in zip(T_true[0], T[0])] + list(rot)
+
+
+def numeric_cov(f, blocks, eps=1e-6):
+    """J diag(blocks) J^T, J the central-difference Jacobian of f (6 outputs) at 0 of its 6*k inputs."""
+    n = 6 * len(blocks)
+    J = [[0.0] * n for _ in range(6)]
+    for j in range(n):
+        dp = [0.0] * n
+        dm = [0.0] * n
+        dp[j], dm[j] = eps, -eps
+        a, b = f(dp), f(dm)
+        for i in range(6):
+            J[i][j] = (a[i] - b[i]) / (2 * eps)
+    C = [[0.0] * n for _ in range(n)]
+    for k, B in enumerate(blocks):
+        for i in range(6):
+            for j in range(6):
+                C[6 * k + i][6 * k + j] = B[i][j]
+    from lcm2mcap import sandwich
+    return sandwich(J, C)
+
+
+def spd(seed):
+    """A 6x6 symmetric positive definite matrix with entries ~1e-4."""
+    import random
+    rnd = random.Random(seed)
+    A = [[rnd.uniform(-1, 1) * 1e-2 for _ in range(6)] for _ in range(6)]
+    from lcm2mcap import matmul, transpose
+    S = matmul(A, transpose(A))
+    for i in range(6):
+        S[i][i] += 1e-5
+    return S
+
+
+class CovariancePropagation(unittest.TestCase):
+    """FramePairer.covariances on odometry_t stand-ins carrying a T_ref_cur covariance."""
+
+    def frames(self):
+        from types import SimpleNamespace as NS
+        from lcm2mcap import compose
+        from rgbdvo import odometry_t
+        T0 = ((0.3, -0.2, 0.1), qexp((0.1, -0.2, 0.3)))
+        rel = {1: ((0.05, 0.01, -0.02), qexp((0.01, 0.02, -0.03))),   # ref 0
+               2: ((0.10, 0.03, -0.03), qexp((0.02, 0.03, -0.05))),   # ref 0, becomes a keyframe
+               3: ((0.04, -0.02, 0.01), qexp((-0.02, 0.01, 0.02)))}   # ref 2
+        ref = {1: 0, 2: 0, 3: 2}
+        C = {k: spd(k) for k in rel}
+        T = {0: T0}
+        for k in (1, 2, 3):
+            T[k] = compose(T[ref[k]], rel[k])
+        msgs = []
+        for k in range(4):
+            q = T[k][1]
+            pose = NS(utime=1_000_000 + 100_000 * k, pos=list(T[k][0]), orientation=[q[3], q[0], q[1], q[2]])
+            cov = [v for r in C[k] for v in r] if k else [0.0] * 36
+            odo = NS(**{f: getattr(odometry_t(), f) for f in odometry_t.__slots__})
+            odo.__dict__.update(utime=pose.utime, seq=k, ref_seq=ref.get(k, 0), status=1 if k == 0 else 0,
+                                is_keyframe=k in (0, 2), covariance=cov, cov_valid=k > 0)
+            msgs.append((pose, odo))
+        return T, rel, ref, C, msgs
+
+    def outputs(self, msgs):
+        from lcm2mcap import FramePairer
+        fp = FramePairer()
+        out = []
+        for pose, odo in msgs:
+            o = fp.frame_messages(pose.utime, pose, odo)["/rgbdvo/odometry"]
+            out.append(([o["pose"]["covariance"][6 * i:6 * i + 6] for i in range(6)],
+                        [o["twist"]["covariance"][6 * i:6 * i + 6] for i in range(6)]))
+        return out
+
+    def assert_matrix_close(self, got, want, what):
+        scale = max(abs(v) for r in want for v in r)
+        self.assertGreater(scale, 0, what)
+        for i in range(6):
+            for j in range(6):
+                self.assertAlmostEqual(got[i][j], want[i][j], delta=1e-5 * scale, msg=f"{what} [{i}][{j}]")
+
+    def test_pose_covariance_is_the_linearised_pose_error(self):
+        from lcm2mcap import compose
+        T, rel, ref, C, msgs = self.frames()
+        out = self.outputs(msgs)
+        self.assertEqual(out[0][0], [[0.0] * 6] * 6)  # the first frame defines odom
+        for k in (1, 2):  # T_k = T0 D(d_k) rel_k
+            want = numeric_cov(lambda d, k=k: ros_error(compose(T[0], perturb(d, rel[k])), T[k]), [C[k]])
+            self.assert_matrix_close(out[k][0], want, f"pose covariance of frame {k}")
+        # Frame 3 hangs from keyframe 2: both relative errors reach it.
+        want = numeric_cov(lambda d: ros_error(compose(compose(T[0], perturb(d[:6], rel[2])),
+                                                       perturb(d[6:], rel[3])), T[3]), [C[2], C[3]])
+        self.assert_matrix_close(out[3][0], want, "pose covariance of frame 3")
+
+    def test_twist_covariance_is_the_linearised_relative_error_over_dt2(self):
+        from lcm2mcap import compose, inverse
+        T, rel, ref, C, msgs = self.frames()
+        out = self.outputs(msgs)
+        dt2 = 0.1 ** 2
+        self.assertEqual(out[0][1], [[0.0] * 6] * 6)
+        d1 = compose(inverse(T[0]), T[1])  # reference = previous frame: C itself (moved to the pose's axes)
+        want = numeric_cov(lambda d: ros_error(perturb(d, rel[1]), d1), [C[1]])
+        self.assert_matrix_close(out[1][1], [[v / dt2 for v in r] for r in want], "twist covariance of frame 1")
+        d2 = compose(inverse(T[1]), T[2])  # frames 1 and 2 share keyframe 0
+        want = numeric_cov(lambda d: ros_error(compose(inverse(compose(T[0], perturb(d[:6], rel[1]))),
+                                                       compose(T[0], perturb(d[6:], rel[2]))), d2), [C[1], C[2]])
+        self.assert_matrix_close(out[2][1], [[v / dt2 for v in r] for r in want], "twist covariance of frame 2")
+
+    def test_invalid_or_absent_covariance_gives_zeros(self):
+        T, rel, ref, C, msgs = self.frames()
+        for pose, odo in msgs[1:]:
+            odo.cov_valid = False
+        out = self.outputs(msgs)
+        for k in (1, 2, 3):
+            self.assertEqual(out[k], ([[0.0] * 6] * 6, [[0.0] * 6] * 6), f"frame {k}")
+        for pose, odo in msgs:
+            del odo.covariance, odo.cov_valid
+        out = self.outputs(msgs)
+        self.assertEqual(out[2], ([[0.0] * 6] * 6, [[0.0] * 6] * 6))
+
+
+class CovarianceFieldsInTheLog(unittest.TestCase):
+    """An odometry_t that carries `covariance` and `cov_valid` (types generated here with lcm-gen
+    from the repository's .lcm files plus those fields): the converter uses them."""
+
+    def test_log_with_covariance_fields(self):
+        import glob
+        import importlib
+        import shutil
+        import lcm
+        lcm_gen = shutil.which("lcm-gen")
+        if lcm_gen is None:
+            self.skipTest("no lcm-gen")
+        src = os.path.join(HERE, "..", "..", "lcm", "types")
+        with tempfile.TemporaryDirectory(prefix="rgbdvo_mcap_") as d:
+            for f in glob.glob(os.path.join(src, "*.lcm")):
+                with open(f) as g:
+                    text = g.read()
+                if os.path.basename(f) == "odometry_t.lcm":
+                    text = text[:text.rindex("}")] + "  double covariance[36];\n  boolean cov_valid;\n}\n"
+                with open(os.path.join(d, os.path.basename(f)), "w") as g:
+                    g.write(text)
+            types = os.path.join(d, "py")
+            r = run([lcm_gen, "--python", "--ppath", types] + sorted(glob.glob(os.path.join(d, "*.lcm"))))
+            self.assertEqual(r.returncode, 0, r.stderr)
+            # Import the extended types in a child process (this one has the build's rgbdvo loaded).
+            path, out = os.path.join(d, "c.lcmlog"), os.path.join(d, "c.mcap")
+            C = spd(7)
+            writer = f"""
+import sys; sys.path.insert(0, {types!r})
+import lcm
+from rgbdvo import odometry_t, pose_t
+log = lcm.EventLog({path!r}, "w", overwrite=True)
+C = {C!r}
+for k in range(2):
+    o = odometry_t(); o.utime = 1000000 + 100000 * k; o.seq = k; o.ref_seq = 0; o.status = [1, 0][k]
+    o.is_keyframe = k == 0; o.covariance = [v for r in C for v in r] if k else [0.0] * 36; o.cov_valid = k == 1
+    p = pose_t(); p.utime = o.utime; p.pos = [0.2 * k, 0.1 * k, 0.0]; p.orientation = [1.0, 0.0, 0.0, 0.0]
+    log.write_event(k, "POSE", p.encode()); log.write_event(k, "ODO", o.encode())
+log.close()
+"""
+            r = run([sys.executable, "-c", writer])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            r = run([sys.executable, os.path.join(TOOLS, "lcm2mcap.py"), path, out, "--types", types])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            odo = [m.ros_msg for m in read_ros2_messages(out) if m.channel.topic == "/rgbdvo/odometry"]
+            self.assertEqual(len(odo), 2)
+            self.assertEqual(list(odo[0].pose.covariance), [0.0] * 36)
+            from lcm2mcap import ros_pose_covariance
+            want = [v for r in ros_pose_covariance(C, ((0.2, 0.1, 0.0), (0, 0, 0, 1))) for v in r]
+            for a, b in zip(odo[1].pose.covariance, want):
+                self.assertAlmostEqual(a, b, delta=1e-12)
+            self.assertGreater(min(odo[1].twist.covariance[i * 7] for i in range(6)), 0)
+
+
 class WrittenLogRoundTrip(unittest.TestCase):
     """A log written here through the lcm-gen types: every field that reaches the MCAP."""
 
     def test_tuning_event_status_and_info_round_trip(self):
         import lcm
         from rgbdvo import info_t, odometry_t, pose_t, tuning_event_t
-        from mcap_ros2.reader import read_ros2_messages
         with tempfile.TemporaryDirectory(prefix="rgbdvo_mcap_") as d:
             path, out = os.path.join(d, "w.lcmlog"), os.path.join(d, "w.mcap")
             log = lcm.EventLog(path, "w", overwrite=True)
@@ -269,6 +509,7 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--rgbdvo", required=True)
     ap.add_argument("--types", required=True)
+    ap.add_argument("--data", default="", help="root of the shared real data when RGBDVO_DATA is unset")
     ARGS, rest = ap.parse_known_args()
     need_modules("lcm", "mcap", "mcap_ros2")
     sys.path.insert(0, os.path.abspath(ARGS.types))
