@@ -7,7 +7,7 @@
 
 Draws, refreshed every --refresh seconds: the body trajectory as it grows (top view, odom
 frame: x forward, y left), the ground truth (a TUM camera trajectory, aligned to the estimate
-at their first common stamp and moved to the body frame with info_t's T_body_camera), keyframes,
+at their first common stamp, drawn up to the latest estimate's stamp and moved to the body frame with info_t's T_body_camera), keyframes,
 failed frames, the keypoint counts per frame (detected, with depth, RANSAC survivors), the
 on-line tuner's events (vertical lines, the last one named) and the current status line.
 rgbdvo's messages carry no image, so no current frame is shown.
@@ -67,7 +67,7 @@ class LiveModel:
         self.status = None       # the last odometry_t
         self.T_bc = None         # info_t's T_body_camera (t, q xyzw)
         self.gt = groundtruth or []
-        self.gt_body = None      # [(x, y, z)] once aligned
+        self.gt_body = None      # [(stamp_s, (x, y, z))] from the first matched stamp on, once aligned
         self.max_gt_dt = max_gt_dt
         self.first_cam = None    # (stamp_s, T_world_cam) of the first estimate
         self.n = {"pose": 0, "odometry": 0, "tuning": 0, "info": 0, "foreign": 0, "undecodable": 0}
@@ -108,9 +108,10 @@ class LiveModel:
                 cam = compose(compose(inverse(self.T_bc), T), self.T_bc)
                 align = compose(cam, inverse(g[1]))
                 out = []
-                for _s, G in self.gt:
-                    body = compose(compose(self.T_bc, compose(align, G)), inverse(self.T_bc))
-                    out.append(body[0])
+                for gs, G in self.gt:
+                    if gs >= g[0] - self.max_gt_dt:
+                        body = compose(compose(self.T_bc, compose(align, G)), inverse(self.T_bc))
+                        out.append((gs, body[0]))
                 self.gt_body = out
 
     def pending_flush(self):
@@ -118,6 +119,13 @@ class LiveModel:
         for u, T in sorted(self.poses.items()):
             self._add_pose(u, -1, T)
         self.poses.clear()
+
+    def gt_drawn(self):
+        """The ground truth up to the latest estimate's stamp: it grows with the estimate."""
+        if not self.gt_body or not self.traj:
+            return []
+        last = self.traj[-1][0] * 1e-6 + self.max_gt_dt
+        return [p for s, p in self.gt_body if s <= last]
 
     def status_line(self):
         o = self.status
@@ -137,7 +145,7 @@ class LiveModel:
                 "keypoints": [list(c) for c in self.counts],
                 "tuning": [{"utime": t[0], "seq": t[1], "kind": t[2], "job_id": t[3], "message": t[4]}
                            for t in self.tuning],
-                "groundtruth_points": len(self.gt_body or []), "groundtruth_aligned": self.gt_body is not None,
+                "groundtruth": [list(p) for p in self.gt_drawn()],
                 "status": self.status_line()}
 
 
@@ -153,8 +161,9 @@ class View:
     def draw(self, m):
         ax = self.ax_xy
         ax.clear()
-        if m.gt_body:
-            ax.plot([p[0] for p in m.gt_body], [p[1] for p in m.gt_body], "--", color="0.5", lw=1, label="ground truth")
+        gt = m.gt_drawn()
+        if gt:
+            ax.plot([p[0] for p in gt], [p[1] for p in gt], "--", color="0.5", lw=1, label="ground truth")
         if m.traj:
             ax.plot([p[2] for p in m.traj], [p[3] for p in m.traj], "-", color="tab:blue", lw=1.5, label="estimate")
             ax.plot([m.traj[-1][2]], [m.traj[-1][3]], "o", color="tab:blue", ms=7)
@@ -169,7 +178,7 @@ class View:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(True, alpha=0.3)
         ax.set_title(f"trajectory, {len(m.traj)} frames (top view)")
-        if m.traj or m.gt_body:
+        if m.traj or gt:
             ax.legend(loc="best", fontsize=8)
 
         ax = self.ax_kp
@@ -181,7 +190,7 @@ class View:
                 ax.plot(seq, [c[i] for c in m.counts], "-", color=col, lw=1, label=name)
         for t in m.tuning:
             if t[1] >= 0:
-                ax.axvline(t[1], color="tab:purple", lw=0.8, alpha=0.6)
+                ax.axvline(t[1], color="tab:purple", lw=1.2)
         if m.tuning:
             t = m.tuning[-1]
             ax.text(0.01, 0.98, f"tuning: {len(m.tuning)} events, last {t[2]} job {t[3]}", transform=ax.transAxes,
