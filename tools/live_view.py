@@ -137,6 +137,8 @@ class LiveModel:
         if self.tuning:
             u, _seq, kind, job, _msg = self.tuning[-1]
             line += f" | tuning {kind} job {job}"
+        if self.gt and self.T_bc is None:
+            line += " | ground truth needs info_t (sent once at the run's start: start the view first)"
         return line
 
     def dump(self):
@@ -259,7 +261,10 @@ def main():
             return
         model.add(kind, m)
 
-    lc.subscribe(".*", on_message)
+    # LCM queues 30 messages per subscription by default and drops the rest: about a second of a
+    # run, less than a draw can take on a loaded machine. 10000 is minutes of messages.
+    lc.subscribe(".*", on_message).set_queue_capacity(10000)
+    print(f"listening on {args.lcm}", flush=True)  # scripts may start the run once this is printed
     stop = {"signal": False}
 
     def on_signal(_signo, _frame):
@@ -276,14 +281,19 @@ def main():
     snapshots = 0
     ended = False
     while not stop["signal"]:
+        # Take every message that is waiting before drawing again: a draw can take longer than a
+        # frame period (handle_timeout takes one message per call), and the model is cheap.
         try:
-            lc.handle_timeout(50)
+            n = lc.handle_timeout(50)
+            while n > 0 and time.monotonic() - last_draw < args.refresh:
+                if args.count and model.n["odometry"] >= args.count:
+                    break
+                n = lc.handle_timeout(0)
         except (IOError, OSError):
             ended = True  # a replayed log (file://...?mode=r) ended
             break
         now = time.monotonic()
         if now - last_draw >= args.refresh:
-            last_draw = now
             view.draw(model)
             if args.png:
                 view.save(args.png)
@@ -292,6 +302,7 @@ def main():
                 plt.pause(0.001)
                 if not plt.fignum_exists(view.fig.number):
                     break
+            last_draw = time.monotonic()  # the next draw comes a refresh after this one ended
         if args.count and model.n["odometry"] >= args.count:
             break
         if args.duration and now - t0 >= args.duration:

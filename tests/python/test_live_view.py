@@ -126,6 +126,62 @@ class RunLogView(unittest.TestCase):
         self.assertEqual(pixels_near(self.png, PURPLE), 0, "no tuning event in this run")
 
 
+LIVE_SCRIPT = r"""
+set -e
+ip link set lo up && ip route add 224.0.0.0/4 dev lo
+URL='udpm://239.255.76.67:7667?ttl=0'
+cd "$D"
+"$PY" "$TOOLS/live_view.py" --lcm "$URL" --headless --png view.png --dump view.json --count 30 --duration 120 \
+  --types "$TYPES" > view.out 2> view.err &
+v=$!
+# A second viewer, stopped (SIGSTOP) during the whole run: the run must not wait for it.
+"$PY" "$TOOLS/live_view.py" --lcm "$URL" --headless --dump stopped.json --duration 120 --types "$TYPES" > stopped.out 2>&1 &
+s=$!
+for i in $(seq 600); do grep -q listening view.out && grep -q listening stopped.out && break; sleep 0.1; done
+grep -q listening view.out && grep -q listening stopped.out  # (set -e) a viewer that never started fails here
+kill -STOP $s
+"$RGBDVO" run --source synth:textured --frames 30 --trajectory traj.txt --lcm "$URL" > run.out 2>&1
+kill -CONT $s; kill -TERM $s; wait $s || true
+wait $v
+"""
+
+
+class LiveUdpmView(unittest.TestCase):
+    """During a run over udpm (in a private network namespace): the view gets every frame, and a
+    stopped viewer does not slow the run down or make it drop frames."""
+
+    def test_live_run(self):
+        import shutil
+        if shutil.which("unshare") is None or run(["unshare", "-rn", "sh", "-c",
+                                                   "ip link set lo up && ip route add 224.0.0.0/4 dev lo"]).returncode:
+            self.skipTest("`unshare -rn` is unavailable here (the file:// tests cover the drawing)")
+        with tempfile.TemporaryDirectory(prefix="rgbdvo_live_") as d:
+            script = os.path.join(d, "live.sh")
+            with open(script, "w") as f:
+                f.write(LIVE_SCRIPT)
+            env = dict(os.environ, D=d, PY=sys.executable, TOOLS=TOOLS, TYPES=os.path.abspath(ARGS.types),
+                       RGBDVO=os.path.abspath(ARGS.rgbdvo),
+                       MPLBACKEND="Agg")
+            r = subprocess.run(["timeout", "240", "unshare", "-rn", "bash", script], capture_output=True, text=True,
+                               env=env)
+            def cat(n):
+                p = os.path.join(d, n)
+                if not os.path.exists(p):
+                    return f"({n}: absent)"
+                with open(p) as f:
+                    return f.read()
+            self.assertEqual(r.returncode, 0, r.stderr + cat("run.out") + cat("view.err"))
+            out = cat("run.out")
+            self.assertIn("30 processed of 30 captured; 0 failed; 0 dropped", out)
+            self.assertRegex(out, r"messages published to udpm://\S+ \(0 dropped")
+            with open(os.path.join(d, "view.json")) as f:
+                dm = json.load(f)
+            self.assertEqual([p[1] for p in dm["trajectory"]], list(range(30)))
+            self.assertEqual(dm["counts_received"]["info"], 1)
+            self.assertEqual(dm["end"], "limit")
+            self.assertIn("summary: frames=30 ", cat("view.out"))
+
+
 class TuningEventsView(unittest.TestCase):
     """A log written here with a tuning event between frames: drawn at the frame it came after."""
 
