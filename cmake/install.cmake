@@ -8,7 +8,8 @@
 #   share/rgbdvo/config/*.yaml       parameter sets and the run configuration
 #   share/rgbdvo/lcm/*.lcm           message types, for lcm-gen in a subscriber's project
 #   share/rgbdvo/python/rgbdvo/*.py  the same types generated for Python
-#   share/rgbdvo/tools/*.py          listen.py, plot_trajectory.py (rgbdvo eval --plot), plot_tuning.py
+#   share/rgbdvo/tools/*.py          listen.py, plot_trajectory.py (rgbdvo eval --plot), plot_tuning.py,
+#                                    lcm2mcap.py, mcap_listen.py, live_view.py (tools/README.md)
 #   share/doc/rgbdvo/                README.md, CHANGELOG.md, LICENSE, lcm/README.md
 #
 # Components: `runtime` (executable, shared libraries, share/) and `dev` (headers, static
@@ -59,7 +60,8 @@ install(FILES ${PROJECT_SOURCE_DIR}/config/manual.yaml ${PROJECT_SOURCE_DIR}/con
   ${PROJECT_SOURCE_DIR}/config/op2.yaml ${PROJECT_SOURCE_DIR}/config/rgbdvo.yaml
   DESTINATION ${RGBDVO_DATA_DIR}/config COMPONENT runtime)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/listen.py ${PROJECT_SOURCE_DIR}/tools/plot_trajectory.py
-  ${PROJECT_SOURCE_DIR}/tools/plot_tuning.py DESTINATION ${RGBDVO_DATA_DIR}/tools COMPONENT runtime)
+  ${PROJECT_SOURCE_DIR}/tools/plot_tuning.py ${PROJECT_SOURCE_DIR}/tools/lcm2mcap.py
+  ${PROJECT_SOURCE_DIR}/tools/mcap_listen.py ${PROJECT_SOURCE_DIR}/tools/live_view.py DESTINATION ${RGBDVO_DATA_DIR}/tools COMPONENT runtime)
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CHANGELOG.md ${PROJECT_SOURCE_DIR}/LICENSE
   DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
 install(FILES ${PROJECT_SOURCE_DIR}/lcm/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME README_lcm.md COMPONENT runtime)
