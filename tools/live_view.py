@@ -246,6 +246,10 @@ def main():
                      "use --headless --png FILE")
         print(f"{PROG}: no GUI backend: drawing into {args.png} only", file=sys.stderr)
         args.headless = True
+    if args.lcm.startswith("file://"):
+        log = args.lcm[len("file://"):].split("?", 1)[0]
+        if "mode=w" not in args.lcm and not os.path.isfile(log):
+            sys.exit(f"{PROG}: {log}: no such LCM log (expected file://LOG?mode=r)")
     types = import_types(args.types, PROG)
     model = LiveModel(read_tum(args.groundtruth) if args.groundtruth else None)
     try:

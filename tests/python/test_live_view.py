@@ -223,9 +223,15 @@ class TuningEventsView(unittest.TestCase):
             gt = os.path.join(d, "gt.txt")
             with open(gt, "w") as f:
                 f.write("1.0 2.0 3.0\n")
-            r, _png, _dump = live_view(os.path.join(d, "absent.lcmlog"), d, "--groundtruth", gt)
+            empty = os.path.join(d, "empty.lcmlog")
+            open(empty, "wb").close()
+            r, _png, _dump = live_view(empty, d, "--groundtruth", gt)
             self.assertEqual(r.returncode, 1)
             self.assertEqual(r.stderr.strip(), f"live_view.py: {gt}:1: expected 'stamp tx ty tz qx qy qz qw' (TUM trajectory)")
+            absent = os.path.join(d, "absent.lcmlog")
+            r, _png, _dump = live_view(absent, d)
+            self.assertEqual(r.returncode, 1)
+            self.assertEqual(r.stderr.strip(), f"live_view.py: {absent}: no such LCM log (expected file://LOG?mode=r)")
 
 
 if __name__ == "__main__":
