@@ -13,8 +13,13 @@ target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
 # `rgbdvo tune` as an MPI job (tuner/cluster/): linked into the executable only, so that the exported
 # libraries do not depend on MPI.
 target_link_libraries(rgbdvo PRIVATE rgbdvo_cluster)
-# `rgbdvo eval --plot` finds tools/plot_trajectory.py in the source tree it was built from.
-target_compile_definitions(rgbdvo PRIVATE RGBDVO_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# `rgbdvo eval --plot` finds its script at <exe>/../share/rgbdvo/tools/, where the install puts it
+# (cmake/install.cmake); the build tree gets the same layout, linked to the source's scripts (edits
+# take effect without a rebuild; copied where links are not supported).
+foreach(script listen.py plot_trajectory.py plot_tuning.py)
+  file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/share/rgbdvo/tools)
+  file(CREATE_LINK ${CMAKE_CURRENT_SOURCE_DIR}/${script} ${PROJECT_BINARY_DIR}/share/rgbdvo/tools/${script} COPY_ON_ERROR SYMBOLIC)
+endforeach()
 
 if(RGBDVO_BUILD_BENCH)
   file(GLOB RGBDVO_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)

@@ -105,30 +105,21 @@ int runProcess(const std::vector<std::string>& argv, bool quiet) {
   return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
 }
 
-/// The plotting script: $RGBDVO_PLOT_SCRIPT, the source tree it was built from, or beside the
-/// executable (build/bin/ -> ../../tools/, an install's bin/ -> ../share/rgbdvo/).
+/// The plotting script: $RGBDVO_PLOT_SCRIPT, else <exe>/../share/rgbdvo/tools/plot_trajectory.py.
+/// That is where an install (or a .deb unpacked anywhere) puts it, and the build tree mirrors it
+/// (tools/CMakeLists.txt links build/share/rgbdvo/tools/ to the source's tools/), so the
+/// executable needs no path of the machine it was built on.
 std::string findPlotScript() {
   if (const char* e = std::getenv("RGBDVO_PLOT_SCRIPT"); e && *e) {
     if (!fs::exists(e)) throw std::runtime_error(std::string("RGBDVO_PLOT_SCRIPT=") + e + ": no such file");
     return e;
   }
-  std::vector<fs::path> candidates;
-#ifdef RGBDVO_SOURCE_DIR
-  candidates.push_back(fs::path(RGBDVO_SOURCE_DIR) / "tools" / "plot_trajectory.py");
-#endif
   std::error_code ec;
   const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
-  if (!ec) {
-    candidates.push_back(exe.parent_path().parent_path().parent_path() / "tools" / "plot_trajectory.py");
-    candidates.push_back(exe.parent_path().parent_path() / "share" / "rgbdvo" / "plot_trajectory.py");
-    candidates.push_back(exe.parent_path() / "plot_trajectory.py");
-  }
-  std::string tried;
-  for (const auto& c : candidates) {
-    if (fs::exists(c)) return c.string();
-    tried += (tried.empty() ? "" : ", ") + c.string();
-  }
-  throw std::runtime_error("tools/plot_trajectory.py not found (tried " + tried + "); set RGBDVO_PLOT_SCRIPT");
+  if (ec) throw std::runtime_error("--plot: cannot read /proc/self/exe (" + ec.message() + "); set RGBDVO_PLOT_SCRIPT");
+  const fs::path script = exe.parent_path().parent_path() / "share" / "rgbdvo" / "tools" / "plot_trajectory.py";
+  if (fs::exists(script, ec)) return script.string();
+  throw std::runtime_error("plot_trajectory.py not found (expected " + script.string() + "); set RGBDVO_PLOT_SCRIPT");
 }
 
 /// A python3 that can import matplotlib: $RGBDVO_PYTHON, else python3 on PATH, else /usr/bin/python3.

@@ -6,6 +6,8 @@
 #   check.sh subdir  BUILD SRC  the downstream project with add_subdirectory(SRC)
 #   check.sh deb     BUILD SRC  cpack -G DEB; control fields, file lists; dpkg -x into a fresh
 #                               root; rgbdvo --version and a short run from there
+#   check.sh plot    BUILD SRC  cmake --install into an empty prefix; `rgbdvo eval --plot` from
+#                               there with the source and build trees hidden (exit 77: cannot hide)
 # Everything goes to a temporary folder, removed at the end.
 set -euo pipefail
 mode=$1 build=$(cd "$2" && pwd) src=$(cd "$3" && pwd)
@@ -104,6 +106,30 @@ deb)
     --log-level warn >/dev/null || fail "unpacked rgbdvo run"
   [ "$(grep -vc '^#' "$tmp/t.txt")" -eq 3 ] || fail "unpacked rgbdvo run wrote $(grep -vc '^#' "$tmp/t.txt") poses, expected 3"
   ;;
-*) echo "usage: check.sh install|subdir|deb BUILD_DIR SOURCE_DIR" >&2; exit 2 ;;
+plot)
+  P=$tmp/prefix
+  cmake --install "$build" --prefix "$P" >/dev/null
+  "$P/bin/rgbdvo" synth --scenario textured --frames 6 --out "$tmp/frames" --quiet >/dev/null
+  "$P/bin/rgbdvo" run --source "tum:$tmp/frames" --trajectory "$tmp/t.txt" --log-level warn >/dev/null || fail "installed rgbdvo run"
+  # A private mount namespace with empty folders over the source and build trees: what the
+  # installed executable finds then is only what the prefix holds.
+  hide() {  # hide SCRIPT DIR...: runs bash SCRIPT with every DIR covered by an empty tmpfs
+    unshare -rm bash -c 'for d in "${@:2}"; do [ -d "$d" ] || continue; mount -t tmpfs none "$d" || exit 77; done; exec bash "$1"' _ "$@"
+  }
+  echo true >"$tmp/true.sh"
+  if ! hide "$tmp/true.sh" "$src" "$build" 2>/dev/null; then
+    echo "check.sh plot: SKIP: cannot hide $src in a mount namespace (unshare -rm)" >&2; exit 77
+  fi
+  cat >"$tmp/plot.sh" <<SH
+set -e
+[ ! -e "$src/tools/plot_trajectory.py" ] && [ ! -e "$build/share" ] || { echo "source tree still visible"; exit 1; }
+"$P/bin/rgbdvo" eval --gt "$tmp/frames/groundtruth.txt" --est "$tmp/t.txt" --plot "$tmp/plot.png"
+SH
+  hide "$tmp/plot.sh" "$src" "$build" >"$tmp/plot.log" 2>&1 || { cat "$tmp/plot.log"; fail "installed rgbdvo eval --plot with the source tree hidden"; }
+  [ -s "$tmp/plot.png" ] && [ "$(stat -c %s "$tmp/plot.png")" -gt 10000 ] || { cat "$tmp/plot.log"; fail "no plot written"; }
+  grep -q "wrote $tmp/plot.png" "$tmp/plot.log" || { cat "$tmp/plot.log"; fail "eval did not report the plot"; }
+  echo "installed rgbdvo eval --plot: $(stat -c %s "$tmp/plot.png") bytes with $src hidden"
+  ;;
+*) echo "usage: check.sh install|subdir|deb|plot BUILD_DIR SOURCE_DIR" >&2; exit 2 ;;
 esac
 echo "check.sh $mode: ok"
