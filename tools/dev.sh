@@ -19,6 +19,7 @@ pkgs=(build-essential cmake pkg-config
       libeigen3-dev libopencv-dev libopencv-contrib-dev libyaml-cpp-dev catch2
       libopenni2-dev liblcm-dev liblcm-bin libglib2.0-dev
       python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux
+      python3-dev pybind11-dev python3-pybind11 python3-pytest  # import rgbdvo (python/) and its pytest test
       dpkg-dev file  # dpkg-dev, file: `cpack -G DEB` (dpkg-shlibdeps) in the package test
       libopenmpi-dev openmpi-bin)  # `rgbdvo tune` under mpirun and its test
 
