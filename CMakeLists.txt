@@ -63,6 +63,13 @@ set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/lib)
 # library or plugin (and tests/openni2_fake's driver module).
 set(CMAKE_POSITION_INDEPENDENT_CODE ON)
 
+# Debian multiarch by default: libraries, CMake and pkg-config files in lib/<triplet> under any
+# prefix (GNUInstallDirs picks lib/<triplet> only for the prefix /usr, so a configure with the
+# default /usr/local, as the README's, packaged into /usr by cpack would use /usr/lib).
+# -DCMAKE_INSTALL_LIBDIR=lib overrides.
+if(NOT DEFINED CMAKE_INSTALL_LIBDIR AND CMAKE_LIBRARY_ARCHITECTURE AND EXISTS /etc/debian_version)
+  set(CMAKE_INSTALL_LIBDIR "lib/${CMAKE_LIBRARY_ARCHITECTURE}" CACHE PATH "Object code libraries (lib/<multiarch triplet>)")
+endif()
 include(GNUInstallDirs)
 # Installed executables find the installed shared libraries beside them, wherever the prefix is
 # (also a .deb unpacked with dpkg -x into a scratch root).
@@ -89,10 +96,13 @@ if(RGBDVO_WITH_OPENNI2)
   endif()
 endif()
 
-# Headers are included as "core/x.hpp", "drivers/x.hpp", ... from the top of the tree; each
-# library target carries that include path (cmake/rgbdvo_library.cmake), and
-# "rgbdvo/version.hpp" (generated: RGBDVO_VERSION, from project(VERSION)).
+# Public headers are included as "rgbdvo/core/x.hpp", "rgbdvo/drivers/x.hpp", ... (installed:
+# <prefix>/include/rgbdvo/core/x.hpp); in the build tree include_tree/rgbdvo links to the top of
+# the source tree. Each library target carries those include paths (cmake/rgbdvo_library.cmake),
+# and "rgbdvo/version.hpp" (generated: RGBDVO_VERSION, from project(VERSION)).
 configure_file(cmake/version.hpp.in ${PROJECT_BINARY_DIR}/generated/rgbdvo/version.hpp @ONLY)
+file(MAKE_DIRECTORY ${PROJECT_BINARY_DIR}/include_tree)
+file(CREATE_LINK ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/include_tree/rgbdvo SYMBOLIC)
 include(cmake/rgbdvo_library.cmake)
 
 add_subdirectory(core)

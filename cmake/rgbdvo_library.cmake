@@ -1,8 +1,11 @@
 # rgbdvo_library(NAME EXPORT_NAME SOURCES...): one library per folder, the same way for all:
 #  - static by default, shared with -DBUILD_SHARED_LIBS=ON (VERSION/SOVERSION set either way);
-#  - includes "folder/x.hpp" from the top of the source tree while building, from
-#    <prefix>/include/rgbdvo once installed (headers under include/rgbdvo/<folder>/), plus
-#    <prefix>/include so "rgbdvo/version.hpp" and the LCM types "rgbdvo/pose_t.hpp" resolve;
+#  - public headers include each other as "rgbdvo/<folder>/x.hpp", the name a consumer uses with
+#    -I<prefix>/include only (headers under include/rgbdvo/<folder>/; "rgbdvo/version.hpp" and
+#    the LCM types "rgbdvo/pose_t.hpp" beside them), so no generic folder name (core/, config/)
+#    is on anyone's include path. While building, <build>/include_tree/rgbdvo is a link to the
+#    top of the source tree (made in CMakeLists.txt), and the top itself stays on the build
+#    interface so that the .cpp files' "core/x.hpp" resolve (the same files: #pragma once);
 #  - an alias rgbdvo::EXPORT_NAME, the name find_package(rgbdvo) consumers see too;
 #  - the folder's headers are recorded for installation (cmake/install.cmake).
 #
@@ -23,8 +26,8 @@ function(rgbdvo_library name export_name)
     SOVERSION ${RGBDVO_SOVERSION})
   target_include_directories(${name} PUBLIC
     $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}>
+    $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/include_tree>
     $<BUILD_INTERFACE:${PROJECT_BINARY_DIR}/generated>
-    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}/rgbdvo>
     $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
   target_compile_features(${name} PUBLIC cxx_std_17)
   set_property(GLOBAL APPEND PROPERTY RGBDVO_LIBRARY_TARGETS ${name})

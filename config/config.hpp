@@ -5,10 +5,10 @@
 ///   "op.yaml:5: unknown key 'tau' (known: d_e1_m, gamma_o1, ...)"
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/params.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/params.hpp"
 
-#include "lcm/body_frame.hpp"
+#include "rgbdvo/lcm/body_frame.hpp"
 
 #include <stdexcept>
 #include <string>

@@ -5,9 +5,9 @@
 /// passes its tau_A, and `DistanceTable` reuses descriptor distances across candidates.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/frame.hpp"
-#include "core/params.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/params.hpp"
 
 #include <Eigen/Core>
 #include <opencv2/core.hpp>

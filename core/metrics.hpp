@@ -8,7 +8,7 @@
 /// allocate once the buffers have grown.
 #pragma once
 
-#include "core/trajectory.hpp"
+#include "rgbdvo/core/trajectory.hpp"
 
 #include <Eigen/Geometry>
 #include <cstddef>

@@ -28,10 +28,10 @@
 /// so the same frames and parameters give the same trajectory bit for bit.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/features.hpp"
-#include "core/frame.hpp"
-#include "core/params.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/features.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/params.hpp"
 
 #include <Eigen/Geometry>
 #include <deque>

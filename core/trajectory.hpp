@@ -2,7 +2,7 @@
 /// ("timestamp tx ty tz qx qy qz qw", seconds and metres, one pose per line, '#' comments).
 #pragma once
 
-#include "core/text.hpp"
+#include "rgbdvo/core/text.hpp"
 
 #include <Eigen/Geometry>
 #include <cstdint>

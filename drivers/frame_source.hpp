@@ -1,8 +1,8 @@
 /// The one interface every frame source implements (TUM replay, synthetic bench, OpenNI2).
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/frame.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/frame.hpp"
 
 #include <cstdint>
 #include <memory>

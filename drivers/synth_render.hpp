@@ -8,8 +8,8 @@
 /// (seed, frame, pixel), so it does not either.
 #pragma once
 
-#include "core/camera.hpp"
-#include "drivers/synth_scene.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/drivers/synth_scene.hpp"
 
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>

@@ -7,8 +7,8 @@
 /// the trajectory evaluated at exactly that time (seconds = (utime - kStartUtime) * 1e-6).
 #pragma once
 
-#include "core/trajectory.hpp"
-#include "drivers/synth_scene.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/drivers/synth_scene.hpp"
 
 #include <Eigen/Geometry>
 #include <cstdint>

@@ -2,11 +2,11 @@
 /// the TUM-folder writer behind `rgbdvo synth`.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/frame.hpp"
-#include "core/trajectory.hpp"
-#include "drivers/synth_render.hpp"
-#include "drivers/synth_scenario.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/drivers/synth_render.hpp"
+#include "rgbdvo/drivers/synth_scenario.hpp"
 
 #include <functional>
 #include <string>

@@ -6,9 +6,9 @@
 /// rest of rgbdvo needs.
 #pragma once
 
-#include "core/trajectory.hpp"
-#include "drivers/frame_source.hpp"
-#include "drivers/synth_scenario.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
+#include "rgbdvo/drivers/synth_scenario.hpp"
 
 #include <string>
 #include <vector>

@@ -1,7 +1,7 @@
 /// TUM RGB-D folder replay (rgb.txt + depth.txt, or an associations file).
 #pragma once
 
-#include "drivers/frame_source.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
 
 namespace rgbdvo {
 

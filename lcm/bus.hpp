@@ -11,9 +11,9 @@
 /// to its default udpm group on the real network.
 #pragma once
 
-#include "core/odometry.hpp"
-#include "lcm/body_frame.hpp"
-#include "tuner/tuning_event.hpp"
+#include "rgbdvo/core/odometry.hpp"
+#include "rgbdvo/lcm/body_frame.hpp"
+#include "rgbdvo/tuner/tuning_event.hpp"
 
 #include <array>
 #include <cstdint>

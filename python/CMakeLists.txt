@@ -43,7 +43,8 @@ if(SKBUILD)
   # module carries them.
   set(RGBDVO_PYTHON_DIR .)
 else()
-  set(RGBDVO_PYTHON_DIR ${CMAKE_INSTALL_LIBDIR}/python3/dist-packages)
+  # Debian's python3 path: lib/python3/dist-packages, not the multiarch library folder.
+  set(RGBDVO_PYTHON_DIR lib/python3/dist-packages)
 endif()
 if(RGBDVO_INSTALL OR SKBUILD)
   install(TARGETS rgbdvo_python LIBRARY DESTINATION ${RGBDVO_PYTHON_DIR}/rgbdvo COMPONENT python)

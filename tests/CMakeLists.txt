@@ -61,7 +61,7 @@ if(RGBDVO_INSTALL)
     COMMAND bash ${check} install ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   add_test(NAME "downstream: add_subdirectory(rgbdvo) builds and runs the odometry on two frames"
     COMMAND bash ${check} subdir ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-  add_test(NAME "package: cpack -G DEB control fields, file lists, rgbdvo --version from a fresh root"
+  add_test(NAME "package: cpack -G DEB control fields, file lists, lintian, rgbdvo demo and eval --plot from a fresh root"
     COMMAND bash ${check} deb ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
   add_test(NAME "downstream: the installed rgbdvo eval --plot finds its script with the source and build trees hidden"
     COMMAND bash ${check} plot ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
@@ -70,6 +70,6 @@ if(RGBDVO_INSTALL)
   set_tests_properties(
     "downstream: cmake --install, then find_package(rgbdvo) + pkg-config builds and an lcm-gen subscriber decodes rgbdvo's log"
     "downstream: add_subdirectory(rgbdvo) builds and runs the odometry on two frames"
-    "package: cpack -G DEB control fields, file lists, rgbdvo --version from a fresh root"
+    "package: cpack -G DEB control fields, file lists, lintian, rgbdvo demo and eval --plot from a fresh root"
     PROPERTIES TIMEOUT 900)
 endif()

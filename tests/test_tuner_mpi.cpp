@@ -102,7 +102,7 @@ bool canUnshare() {
   static const bool ok = std::system("unshare -rn sh -c 'ip link set lo up' > /dev/null 2>&1") == 0;
   return ok;
 }
-// `mpirun -n N rgbdvo ARGS`, on loopback only; `env` is put before the command.
+// `mpirun -n N rgbdvo-mpi ARGS` (the executable with MPI; `rgbdvo` has none), on loopback only; `env` is put before the command.
 std::string mpi(int n, const std::string& args, const std::string& env = "") {
   static const bool once = [] {
     setenv("OMPI_MCA_btl", "self,vader", 1);
@@ -113,7 +113,7 @@ std::string mpi(int n, const std::string& args, const std::string& env = "") {
   }();
   (void)once;
   const std::string job = env + " " + RGBDVO_MPIEXEC + " --allow-run-as-root --oversubscribe -n " + std::to_string(n) + " " +
-                          test::binPath("rgbdvo") + args;
+                          test::binPath("rgbdvo-mpi") + args;
   if (!canUnshare()) return job;
   return "unshare -rn sh -c 'ip link set lo up && " + job + "'";
 }

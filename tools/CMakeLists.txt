@@ -8,11 +8,19 @@ if(TARGET rgbdvo_lcm)
 endif()
 
 file(GLOB RGBDVO_CMD_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cmd_*.cpp)
-add_executable(rgbdvo main.cpp ${RGBDVO_CMD_SOURCES})
-target_link_libraries(rgbdvo PRIVATE rgbdvo_app)
-# `rgbdvo tune` as an MPI job (tuner/cluster/): linked into the executable only, so that the exported
-# libraries do not depend on MPI.
-target_link_libraries(rgbdvo PRIVATE rgbdvo_cluster)
+# The commands once, as objects (each registers itself, so they are linked as objects rather
+# than from an archive that would drop them), for two executables:
+#   rgbdvo      without MPI (tuner/cluster/cluster_none.cpp): the runtime package pulls no MPI
+#   rgbdvo-mpi  the same commands with `rgbdvo tune` as an MPI job (mpirun -n R rgbdvo-mpi tune ...),
+#               built when MPI is found; its own package (component mpi)
+add_library(rgbdvo_commands OBJECT ${RGBDVO_CMD_SOURCES})
+target_link_libraries(rgbdvo_commands PUBLIC rgbdvo_app)
+add_executable(rgbdvo main.cpp)
+target_link_libraries(rgbdvo PRIVATE rgbdvo_commands rgbdvo_app rgbdvo_cluster_none)
+if(TARGET rgbdvo_cluster_mpi)
+  add_executable(rgbdvo-mpi main.cpp)
+  target_link_libraries(rgbdvo-mpi PRIVATE rgbdvo_commands rgbdvo_app rgbdvo_cluster_mpi)
+endif()
 # `rgbdvo eval --plot` finds its script at <exe>/../share/rgbdvo/tools/, where the install puts it
 # (cmake/install.cmake); the build tree gets the same layout, linked to the source's scripts (edits
 # take effect without a rebuild; copied where links are not supported).

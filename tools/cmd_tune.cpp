@@ -399,8 +399,8 @@ int tuneCommand(const std::vector<std::string>& argv) {
   if (!launcher.empty()) {
     if (!cluster::available())
       throw cli::UsageError("started as a job process (" + launcher +
-                            ") but this rgbdvo was built without MPI: rebuild with -DRGBDVO_WITH_MPI=ON "
-                            "(libopenmpi-dev) or run one process");
+                            ") but this rgbdvo has no MPI: start rgbdvo-mpi under mpirun instead (package rgbdvo-mpi, "
+                            "built with -DRGBDVO_WITH_MPI=ON and libopenmpi-dev) or run one process");
     job = cluster::Job::start();
   }
   const int rank = job ? job->rank() : 0, ranks = job ? job->size() : 1;

@@ -15,9 +15,9 @@
 /// Any +inf value makes the aggregate +inf (a failed sequence fails the candidate).
 #pragma once
 
-#include "drivers/frame_source.hpp"
-#include "tuner/eval_cache.hpp"
-#include "tuner/thread_pool.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
+#include "rgbdvo/tuner/eval_cache.hpp"
+#include "rgbdvo/tuner/thread_pool.hpp"
 
 #include <memory>
 #include <string>

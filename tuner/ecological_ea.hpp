@@ -26,7 +26,7 @@
 /// made are kept).
 #pragma once
 
-#include "tuner/optimizer.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
 
 namespace rgbdvo {
 

@@ -23,14 +23,14 @@
 /// (`compatible()`); anything else (e.g. another AKAZE knob) is evaluated by a full re-run.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/features.hpp"
-#include "core/frame.hpp"
-#include "core/odometry.hpp"
-#include "core/params.hpp"
-#include "core/trajectory.hpp"
-#include "drivers/frame_source.hpp"
-#include "tuner/thread_pool.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/features.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/odometry.hpp"
+#include "rgbdvo/core/params.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
+#include "rgbdvo/tuner/thread_pool.hpp"
 
 #include <map>
 #include <memory>

@@ -13,8 +13,8 @@
 /// (no final newline, wrong field count, unparsable number) is dropped and evaluated again.
 #pragma once
 
-#include "tuner/optimizer.hpp"
-#include "tuner/search_space.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
 
 #include <map>
 #include <string>

@@ -21,9 +21,9 @@
 /// becomes a scale the optimizers compare against.
 #pragma once
 
-#include "tuner/eval_cache.hpp"
-#include "tuner/optimizer.hpp"
-#include "tuner/search_space.hpp"
+#include "rgbdvo/tuner/eval_cache.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
 
 #include <cstdint>
 #include <memory>

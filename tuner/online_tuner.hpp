@@ -28,17 +28,17 @@
 /// params_version column maps to a full parameter set.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/features.hpp"
-#include "core/frame.hpp"
-#include "core/odometry.hpp"
-#include "core/params.hpp"
-#include "tuner/optimizer.hpp"
-#include "tuner/search_space.hpp"
-#include "tuner/thread_pool.hpp"
-#include "tuner/tuning_event.hpp"
-#include "tuner/window.hpp"
-#include "tuner/window_evaluator.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/features.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/odometry.hpp"
+#include "rgbdvo/core/params.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
+#include "rgbdvo/tuner/thread_pool.hpp"
+#include "rgbdvo/tuner/tuning_event.hpp"
+#include "rgbdvo/tuner/window.hpp"
+#include "rgbdvo/tuner/window_evaluator.hpp"
 
 #include <atomic>
 #include <chrono>

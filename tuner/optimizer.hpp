@@ -9,7 +9,7 @@
 /// numbers). A time budget is the one exception: where it cuts a run depends on the machine.
 #pragma once
 
-#include "tuner/thread_pool.hpp"
+#include "rgbdvo/tuner/thread_pool.hpp"
 
 #include <Eigen/Core>
 #include <algorithm>

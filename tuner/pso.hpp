@@ -23,8 +23,8 @@
 /// log10 span, capped at 1) for anyone who wants to reproduce the paper's clamp instead.
 #pragma once
 
-#include "tuner/optimizer.hpp"
-#include "tuner/search_space.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
 
 namespace rgbdvo {
 

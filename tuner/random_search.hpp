@@ -3,7 +3,7 @@
 /// the same stop rules as PSO and the EA.
 #pragma once
 
-#include "tuner/optimizer.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
 
 namespace rgbdvo {
 

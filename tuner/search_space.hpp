@@ -5,7 +5,7 @@
 /// very different scales.
 #pragma once
 
-#include "core/params.hpp"
+#include "rgbdvo/core/params.hpp"
 
 #include <Eigen/Core>
 #include <string>

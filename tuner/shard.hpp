@@ -14,10 +14,10 @@
 /// The wire format is raw native-endian bytes: all processes must share the CPU architecture.
 #pragma once
 
-#include "tuner/dataset.hpp"
-#include "tuner/objective.hpp"
-#include "tuner/optimizer.hpp"
-#include "tuner/search_space.hpp"
+#include "rgbdvo/tuner/dataset.hpp"
+#include "rgbdvo/tuner/objective.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
 
 #include <map>
 #include <memory>

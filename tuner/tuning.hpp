@@ -2,11 +2,11 @@
 /// point for the three methods.
 #pragma once
 
-#include "tuner/ecological_ea.hpp"
-#include "tuner/optimizer.hpp"
-#include "tuner/pso.hpp"
-#include "tuner/random_search.hpp"
-#include "tuner/search_space.hpp"
+#include "rgbdvo/tuner/ecological_ea.hpp"
+#include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/pso.hpp"
+#include "rgbdvo/tuner/random_search.hpp"
+#include "rgbdvo/tuner/search_space.hpp"
 
 #include <string>
 

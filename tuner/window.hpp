@@ -12,9 +12,9 @@
 /// pointers and a few numbers under a mutex (microseconds).
 #pragma once
 
-#include "core/features.hpp"
-#include "core/frame.hpp"
-#include "core/odometry.hpp"
+#include "rgbdvo/core/features.hpp"
+#include "rgbdvo/core/frame.hpp"
+#include "rgbdvo/core/odometry.hpp"
 
 #include <Eigen/Geometry>
 #include <array>

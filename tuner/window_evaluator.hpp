@@ -33,10 +33,10 @@
 ///    + rpe_rot_weight * rotational RPE RMSE in degrees (0 by default: the paper's translation only).
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/params.hpp"
-#include "core/trajectory.hpp"
-#include "tuner/window.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/params.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/tuner/window.hpp"
 
 #include <array>
 #include <limits>

@@ -29,7 +29,7 @@
 /// the depth pixel format.
 #pragma once
 
-#include "drivers/frame_source.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
 
 #include <functional>
 #include <string>

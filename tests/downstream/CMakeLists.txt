@@ -25,7 +25,8 @@ else()
 endif()
 
 add_executable(two_frames two_frames.cpp)
-target_link_libraries(two_frames PRIVATE rgbdvo::core opencv_imgcodecs)
+# Only rgbdvo::core is named: it brings Eigen, OpenCV (imgcodecs too) and its include path.
+target_link_libraries(two_frames PRIVATE rgbdvo::core)
 
 if(NOT RGBDVO_SOURCE AND rgbdvo_HAVE_LCM)
   find_program(LCM_GEN lcm-gen REQUIRED)

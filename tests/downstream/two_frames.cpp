@@ -1,9 +1,9 @@
 // Downstream use of rgbdvo::core: the odometry on the first two frames of a TUM folder
 // (associations.txt), printing the motion and, when the folder has groundtruth.txt, its error.
 // Exit 0 when the motion was estimated (and is within 1 cm / 0.5 deg of the ground truth).
-#include "core/odometry.hpp"
-#include "core/trajectory.hpp"
-#include "rgbdvo/version.hpp"
+#include <rgbdvo/core/odometry.hpp>
+#include <rgbdvo/core/trajectory.hpp>
+#include <rgbdvo/version.hpp>
 
 #include <opencv2/imgcodecs.hpp>
 

@@ -58,7 +58,7 @@ if(have_synth)
   target_sources(RgbdvoFakeDevice PRIVATE ${synth_sources} ${PROJECT_SOURCE_DIR}/core/camera.cpp
     ${PROJECT_SOURCE_DIR}/core/trajectory.cpp ${PROJECT_SOURCE_DIR}/core/text.cpp ${PROJECT_SOURCE_DIR}/core/frame.cpp)
   target_compile_definitions(RgbdvoFakeDevice PRIVATE RGBDVO_FAKE_HAVE_SYNTH=1)
-  target_include_directories(RgbdvoFakeDevice PRIVATE ${PROJECT_SOURCE_DIR} ${OpenCV_INCLUDE_DIRS})
+  target_include_directories(RgbdvoFakeDevice PRIVATE ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/include_tree ${OpenCV_INCLUDE_DIRS})
   target_link_libraries(RgbdvoFakeDevice PRIVATE opencv_core opencv_imgproc opencv_imgcodecs)
   set(fake_scenario textured)  # the ATE check records the bench's scenario
 else()

@@ -2,10 +2,10 @@
 /// parameter set each params_version stands for.
 #pragma once
 
-#include "config/config.hpp"
-#include "core/text.hpp"
-#include "tools/app/runtime.hpp"
-#include "tuner/online_tuner.hpp"
+#include "rgbdvo/config/config.hpp"
+#include "rgbdvo/core/text.hpp"
+#include "rgbdvo/tools/app/runtime.hpp"
+#include "rgbdvo/tuner/online_tuner.hpp"
 
 #include <cstdio>
 #include <functional>

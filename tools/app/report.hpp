@@ -1,7 +1,7 @@
 /// End-of-run text: counts by status, drops, median stage times, throughput.
 #pragma once
 
-#include "tools/app/runtime.hpp"
+#include "rgbdvo/tools/app/runtime.hpp"
 
 #include <ostream>
 #include <string>

@@ -1,8 +1,8 @@
 /// Ground truth for a run and the end-of-run accuracy lines (ATE, RPE).
 #pragma once
 
-#include "core/trajectory.hpp"
-#include "drivers/frame_source.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
 
 #include <ostream>
 #include <string>

@@ -24,11 +24,11 @@
 /// need no locking. requestStop, setPendingParams and postTuningEvent are thread-safe.
 #pragma once
 
-#include "core/camera.hpp"
-#include "core/odometry.hpp"
-#include "core/params.hpp"
-#include "drivers/frame_source.hpp"
-#include "tuner/tuning_event.hpp"
+#include "rgbdvo/core/camera.hpp"
+#include "rgbdvo/core/odometry.hpp"
+#include "rgbdvo/core/params.hpp"
+#include "rgbdvo/drivers/frame_source.hpp"
+#include "rgbdvo/tuner/tuning_event.hpp"
 
 #include <atomic>
 #include <cstdint>

@@ -2,8 +2,8 @@
 /// and an in-memory trajectory for the end-of-run ATE/RPE.
 #pragma once
 
-#include "core/trajectory.hpp"
-#include "tools/app/runtime.hpp"
+#include "rgbdvo/core/trajectory.hpp"
+#include "rgbdvo/tools/app/runtime.hpp"
 
 #include <chrono>
 #include <cstdio>

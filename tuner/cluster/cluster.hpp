@@ -7,7 +7,7 @@
 /// the evaluation threads never touch MPI.
 #pragma once
 
-#include "tuner/shard.hpp"
+#include "rgbdvo/tuner/shard.hpp"
 
 #include <memory>
 #include <string>

@@ -1,4 +1,4 @@
-// Built without MPI: no job can be started.
+// No MPI (the `rgbdvo` executable; `rgbdvo-mpi` links cluster_mpi.cpp): no job can be started.
 #include "tuner/cluster/cluster.hpp"
 
 #include <cstdlib>
@@ -9,7 +9,7 @@ namespace rgbdvo::cluster {
 bool available() { return false; }
 
 std::unique_ptr<Job> Job::start() {
-  throw std::runtime_error("this rgbdvo was built without MPI (cmake -DRGBDVO_WITH_MPI=ON with libopenmpi-dev installed)");
+  throw std::runtime_error("this rgbdvo has no MPI: run the job with rgbdvo-mpi (package rgbdvo-mpi; built by -DRGBDVO_WITH_MPI=ON with libopenmpi-dev)");
 }
 
 }  // namespace rgbdvo::cluster
