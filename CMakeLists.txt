@@ -13,7 +13,7 @@ project(rgbdvo VERSION 0.1.0 LANGUAGES CXX
 #   tests/   Catch2 v2 through ctest
 #
 # Consumers: `cmake --install` + find_package(rgbdvo) (targets rgbdvo::core, ::config, ::drivers,
-# ::tuner, ::lcm, ::app), pkg-config rgbdvo, or add_subdirectory(rgbdvo) (same rgbdvo:: names as
+# ::tuner, ::lcm, ::app), pkg-config rgbdvo-core ... (or rgbdvo, all), or add_subdirectory(rgbdvo) (same rgbdvo:: names as
 # aliases). `cpack -G DEB` packages the install tree (cmake/packaging.cmake).
 
 set(CMAKE_CXX_STANDARD 17)
