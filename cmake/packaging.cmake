@@ -25,9 +25,14 @@ set(CPACK_COMPONENTS_ALL runtime dev)
 if(TARGET rgbdvo-mpi)
   list(APPEND CPACK_COMPONENTS_ALL mpi)
 endif()
-set(CPACK_STRIP_FILES ON)
+# A build with -g: CPack moves the debug information into <package>-dbgsym .ddeb files and strips
+# the ELF files of the packages itself (it needs them unstripped for that). Otherwise the
+# install step strips them.
 if(CMAKE_BUILD_TYPE MATCHES "^(RelWithDebInfo|Debug)$")
   set(CPACK_DEBIAN_DEBUGINFO_PACKAGE ON)
+  set(CPACK_STRIP_FILES OFF)
+else()
+  set(CPACK_STRIP_FILES ON)
 endif()
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 set(CPACK_DEBIAN_PACKAGE_SECTION science)
