@@ -21,7 +21,8 @@ pkgs=(build-essential cmake pkg-config
       python3 python3-venv python3-numpy python3-matplotlib libpagmo-dev iproute2 util-linux
       python3-dev pybind11-dev python3-pybind11 python3-pytest  # import rgbdvo (python/) and its pytest test
       dpkg-dev file  # dpkg-dev, file: `cpack -G DEB` (dpkg-shlibdeps) in the package test
-      libopenmpi-dev openmpi-bin)  # `rgbdvo tune` under mpirun and its test
+      help2man lintian  # the manual pages from --help; the package test's lintian check
+      libopenmpi-dev openmpi-bin)  # rgbdvo-mpi (`mpirun -n R rgbdvo-mpi tune`) and its test
 
 # The sanitizer and fuzz stages also need clang with its sanitizer runtimes and libFuzzer
 # (libclang-rt-14-dev is only a Recommends of clang) and llvm-symbolizer for readable reports.
