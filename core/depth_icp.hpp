@@ -17,7 +17,7 @@
 /// Lens distortion is ignored (the depth is looked up at the raw pixel, as for keypoints).
 #pragma once
 
-#include "core/camera.hpp"
+#include "rgbdvo/core/camera.hpp"
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
