@@ -14,6 +14,13 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
+// Factor on the refinement's covariance (FrameResult::cov_ref_cur): the RGB-D noise model's
+// covariance is the spread of the estimate only as far as the model is right.
+constexpr double kCovarianceScale = 1.0;
+// A pose carried by the motion prior: the velocity may have changed by up to this much since the
+// last tracked frame (1 sigma; a hand-held camera's), m/s and rad/s.
+constexpr double kCarriedSpeed = 0.5;
+constexpr double kCarriedRate = 1.0;
 double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -76,6 +83,7 @@ void Odometry::reset() {
   provided_.reset();
   last_utime_ = 0;
   map_.clear();
+  cov_last_ok_ = false;
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -380,6 +388,9 @@ Odometry::Estimate Odometry::estimatePairs(const Reference& ref, const FrameFeat
     return e;
   }
   e.residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+  const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
+  e.cov_ok = mc.ok;
+  e.cov = kCovarianceScale * mc.cov;
   e.pairs.reserve(rr.inliers.size());
   for (int k : rr.inliers) e.pairs.emplace_back(matches[k].prev, matches[k].cur);
   e.ok = true;
@@ -407,6 +418,28 @@ void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const
   if (static_cast<int>(rr.inliers.size()) < params_.min_inliers) return;
   e->T_ref_cur = rr.T;
   e->residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+  const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
+  e->cov_ok = mc.ok;
+  e->cov = kCovarianceScale * mc.cov;
+}
+
+void Odometry::setCovariance(FrameResult* r, const Estimate* e) {
+  if (e) {
+    r->cov_valid = e->cov_ok;
+    r->cov_ref_cur = e->cov;
+    cov_last_ok_ = e->cov_ok;
+    cov_last_ = e->cov;
+    return;
+  }
+  // Carried by the constant-velocity prior (or held): the error of the extrapolation grows with
+  // the time since the last tracked frame, as from an unknown change of velocity of up to
+  // kCarriedSpeed and kCarriedRate (one frame interval at least).
+  const double dt_s = std::max(1.0 / 30.0, 1e-6 * static_cast<double>(r->utime - prev_utime_));
+  Eigen::Matrix<double, 6, 1> q;
+  q << Eigen::Vector3d::Constant(kCarriedSpeed * dt_s), Eigen::Vector3d::Constant(kCarriedRate * dt_s);
+  r->cov_ref_cur = Eigen::Matrix<double, 6, 6>(q.array().square().matrix().asDiagonal());
+  if (cov_last_ok_) r->cov_ref_cur += cov_last_;
+  r->cov_valid = true;
 }
 
 FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
@@ -902,6 +935,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     // failures keep coming: then this frame becomes the keyframe at the carried pose.
     r.T_world_cur = T_world_pred;
     r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
+    setCovariance(&r, nullptr);
     if (++failed_streak_ > p.max_failed_streak && cur.has_detection && cur.size() >= p.min_inliers) {
       const bool synced = cur_synced;
       adoptKeyframeNow(makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid)), &r, nullptr);
@@ -969,6 +1003,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   r.ref_seq = used->f.seq;
   r.T_ref_cur = e.T_ref_cur;
   r.T_world_cur = used->T_world * e.T_ref_cur;
+  setCovariance(&r, &e);
   r.residual_rms_m = e.residual_rms_m;
   r.n_loop2 = e.inliers;
   // Optical flow from an old keyframe follows its patches through the perspective change; a

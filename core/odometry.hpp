@@ -86,6 +86,15 @@ struct FrameResult {
   int params_version = 0;   ///< which parameter set was in force (incremented by setParams)
   Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
   Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose
+  /// Keyframe method: covariance of T_ref_cur (camera frame), left perturbation ordered
+  /// [translation (m); rotation (rad)]: T_true = D(delta) T_ref_cur, D = rotation exp([phi]x) then
+  /// translation rho, delta = [rho; phi] (core/robust_motion.hpp, MotionCovariance). A tracked
+  /// frame: the refinement's normal equations over its final inliers (weak directions inflated).
+  /// A frame carried by the motion prior: the last tracked frame's covariance plus a process noise
+  /// growing with the time since it. cov_valid is false for the first frame, a bad frame and the
+  /// paper method.
+  bool cov_valid = false;
+  Eigen::Matrix<double, 6, 6> cov_ref_cur = Eigen::Matrix<double, 6, 6>::Zero();
   StageTimesMs times;
 
   /// Survivors of both RANSAC loops: the on-line tuner's trigger counts these.
@@ -205,7 +214,11 @@ class Odometry {
     double residual_rms_m = 0;
     double match_ms = 0, msac_ms = 0, refine_ms = 0;
     std::vector<std::pair<int, int>> pairs;  ///< (reference, current) keypoint indices of the refined inliers
+    bool cov_ok = false;
+    Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();  ///< of T_ref_cur (FrameResult::cov_ref_cur)
   };
+  /// Fills r's covariance: from `e` when tracked, else (null) the carried pose's (see FrameResult).
+  void setCovariance(FrameResult* r, const Estimate* e);
   Estimate estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
                     const Eigen::Isometry3d* prior, std::mt19937_64& rng) const;
   /// MSAC and refinement on given (reference, current) pairs.
@@ -270,6 +283,8 @@ class Odometry {
   std::shared_ptr<const PreparedKeyframe> provided_;  ///< handed-in result of the pending keyframe's job
   mutable uint64_t detections_ = 0;
   int64_t last_utime_ = 0;
+  bool cov_last_ok_ = false;  ///< cov_last_ holds the last tracked frame's covariance
+  Eigen::Matrix<double, 6, 6> cov_last_ = Eigen::Matrix<double, 6, 6>::Zero();
 };
 
 /// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).

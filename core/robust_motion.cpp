@@ -3,6 +3,7 @@
 #include "core/kabsch.hpp"
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -187,6 +188,76 @@ RefineResult refineMahalanobis(const std::vector<Eigen::Vector3d>& src, const st
   res.mahalanobis_rms = rms;
   res.inliers = std::move(kept);
   return res;
+}
+
+MotionCovariance motionCovariance(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                                  const std::vector<Eigen::Matrix3d>& cov_src, const std::vector<Eigen::Matrix3d>& cov_dst,
+                                  const std::vector<int>& idx, const Eigen::Isometry3d& T, double huber_sigma,
+                                  double weak_ratio, double weak_variance) {
+  using Mat6 = Eigen::Matrix<double, 6, 6>;
+  MotionCovariance out;
+  if (idx.size() < 3) return out;
+  const Eigen::Matrix3d R = T.linear();
+  const Eigen::Vector3d t = T.translation();
+  Mat6 A = Mat6::Zero(), B = Mat6::Zero();
+  for (int i : idx) {
+    const Eigen::Vector3d q = R * src[i] + t;
+    const Eigen::Vector3d r = q - dst[i];
+    const Eigen::Matrix3d W = (R * cov_src[i] * R.transpose() + cov_dst[i]).inverse();
+    const double m = std::sqrt(std::max(r.dot(W * r), 0.0));
+    const double w = m <= huber_sigma ? 1.0 : huber_sigma / m;
+    // d r / d[rho; phi] for T <- D(rho, phi) T: [I, -[q]x].
+    Eigen::Matrix<double, 3, 6> J;
+    J << 1, 0, 0, 0, q.z(), -q.y(),
+        0, 1, 0, -q.z(), 0, q.x(),
+        0, 0, 1, q.y(), -q.x(), 0;
+    const Mat6 JtWJ = J.transpose() * W * J;
+    A += w * JtWJ;
+    B += w * w * JtWJ;
+  }
+  if (!A.allFinite() || !B.allFinite()) return out;
+  A = 0.5 * (A + A.transpose());
+  const Eigen::SelfAdjointEigenSolver<Mat6> es(A);
+  if (es.info() != Eigen::Success) return out;
+  const Eigen::Matrix<double, 6, 1> lambda = es.eigenvalues();  // ascending
+  const double largest = lambda(5);
+  if (!(largest > 0)) return out;
+  out.eigen_ratio = std::max(lambda(0), 0.0) / largest;
+  Eigen::Matrix<double, 6, 1> inv = Eigen::Matrix<double, 6, 1>::Zero();
+  for (int k = 0; k < 6; ++k) {
+    if (lambda(k) > weak_ratio * largest) inv(k) = 1.0 / lambda(k);
+    else ++out.weak_directions;
+  }
+  const Mat6& V = es.eigenvectors();
+  const Mat6 Ainv = V * inv.asDiagonal() * V.transpose();
+  Mat6 C = Ainv * B * Ainv;
+  for (int k = 0; k < 6; ++k)
+    if (inv(k) == 0) C += weak_variance * V.col(k) * V.col(k).transpose();
+  out.cov = 0.5 * (C + C.transpose());
+  out.ok = out.cov.allFinite();
+  return out;
+}
+
+Eigen::Matrix<double, 6, 6> conjugateCovariance(const Eigen::Matrix<double, 6, 6>& cov, const Eigen::Isometry3d& A) {
+  const Eigen::Matrix3d R = A.linear();
+  const Eigen::Vector3d t = A.translation();
+  Eigen::Matrix3d tx;
+  tx << 0, -t.z(), t.y(), t.z(), 0, -t.x(), -t.y(), t.x(), 0;
+  Eigen::Matrix<double, 6, 6> Ad = Eigen::Matrix<double, 6, 6>::Zero();
+  Ad.topLeftCorner<3, 3>() = R;
+  Ad.topRightCorner<3, 3>() = tx * R;
+  Ad.bottomRightCorner<3, 3>() = R;
+  const Eigen::Matrix<double, 6, 6> C = Ad * cov * Ad.transpose();
+  return 0.5 * (C + C.transpose());
+}
+
+Eigen::Matrix<double, 6, 1> motionError(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T) {
+  const Eigen::Isometry3d D = T_true * T.inverse();
+  const Eigen::AngleAxisd aa(D.linear());
+  Eigen::Matrix<double, 6, 1> e;
+  e.head<3>() = D.translation();
+  e.tail<3>() = aa.angle() * aa.axis();
+  return e;
 }
 
 double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<char>& fixed,

@@ -64,6 +64,41 @@ RefineResult refineMahalanobis(const std::vector<Eigen::Vector3d>& src, const st
                                const std::vector<Eigen::Matrix3d>& cov_src, const std::vector<Eigen::Matrix3d>& cov_dst,
                                const std::vector<int>& idx, const Eigen::Isometry3d& T0, const RefineOptions& opt);
 
+/// Covariance of a refined motion T (maps src into dst), from the Gauss-Newton normal equations of
+/// the cost refineMahalanobis minimises, evaluated at T over the pairs `idx` (its final inliers).
+///
+/// Tangent convention: left perturbation, ordered [translation; rotation]. The true motion is
+/// T_true = D(delta) * T with delta = [rho; phi], D = (rotation exp([phi]x) about the origin of
+/// dst's frame, then translation rho), the parameterisation of the refinement's steps. An
+/// estimate's error is therefore delta = [ (T_true T^-1).translation ; log((T_true T^-1).rotation) ].
+///
+/// With J_i = d r_i / d delta = [I, -[T src_i]x], W_i = (R C_src,i R^T + C_dst,i)^-1 and the Huber
+/// weights w_i of the refinement: A = sum w_i J_i^T W_i J_i, B = sum w_i^2 J_i^T W_i J_i and the
+/// covariance is the sandwich A^-1 B A^-1 (A^-1 when every weight is 1). Directions of A whose
+/// eigenvalue is below `weak_ratio` times the largest are weak (the pairs barely constrain them:
+/// collinear points, a few pairs): their inverse is left out of the sandwich and the variance
+/// `weak_variance` (m^2 or rad^2) is put along them instead, so the result stays symmetric
+/// positive definite and says "unknown" there.
+struct MotionCovariance {
+  bool ok = false;  ///< false with fewer than 3 pairs or a non-finite information
+  Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();
+  int weak_directions = 0;  ///< eigen-directions inflated
+  double eigen_ratio = 0;   ///< smallest / largest eigenvalue of A
+};
+MotionCovariance motionCovariance(const std::vector<Eigen::Vector3d>& src, const std::vector<Eigen::Vector3d>& dst,
+                                  const std::vector<Eigen::Matrix3d>& cov_src, const std::vector<Eigen::Matrix3d>& cov_dst,
+                                  const std::vector<int>& idx, const Eigen::Isometry3d& T, double huber_sigma,
+                                  double weak_ratio = 1e-4, double weak_variance = 1.0);
+
+/// The covariance of a motion T with covariance `cov` (convention of MotionCovariance) expressed
+/// for A T A^-1 (the same motion seen in another frame, e.g. the body's): Ad_A cov Ad_A^T with
+/// Ad_A = [[R_A, [t_A]x R_A], [0, R_A]].
+Eigen::Matrix<double, 6, 6> conjugateCovariance(const Eigen::Matrix<double, 6, 6>& cov, const Eigen::Isometry3d& A);
+
+/// The error of an estimate T against the truth in the convention of MotionCovariance:
+/// [ (T_true T^-1).translation ; log((T_true T^-1).rotation) ].
+Eigen::Matrix<double, 6, 1> motionError(const Eigen::Isometry3d& T_true, const Eigen::Isometry3d& T);
+
 /// One view pair of a pose adjustment: points of view `a` matched to points of view `b`, each
 /// in its own camera frame with its covariance (the vectors outlive the call).
 struct PoseLink {
