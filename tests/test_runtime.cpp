@@ -8,6 +8,7 @@
 #include <chrono>
 #include <csignal>
 #include <fstream>
+#include <sstream>
 #include <mutex>
 #include <sys/wait.h>
 #include <thread>
@@ -322,7 +323,12 @@ TEST_CASE("Trajectory and stats sinks write one flushed line per frame with ever
   const size_t cols = csvFields(header);
   for (const char* col : {"seq", "status", "n_loop2", "params_version", "t_detect_ms", "t_total_ms", "dropped"})
     CHECK(header.find(col) != std::string::npos);
-  int rows = 0, warnings = 0;
+  // The covariance columns come last, after the older ones.
+  const std::string cov_cols = ",cov_valid,sigma_tx_m,sigma_ty_m,sigma_tz_m,sigma_rx_rad,sigma_ry_rad,sigma_rz_rad";
+  CHECK(header.size() > cov_cols.size());
+  CHECK(header.compare(header.size() - cov_cols.size(), cov_cols.size(), cov_cols) == 0);
+  CHECK(header.find("captured,processed,dropped,skipped,cov_valid") != std::string::npos);
+  int rows = 0, warnings = 0, with_cov = 0;
   for (std::string line; std::getline(c, line);) {
     if (line.rfind("# warning", 0) == 0) {
       ++warnings;
@@ -330,7 +336,18 @@ TEST_CASE("Trajectory and stats sinks write one flushed line per frame with ever
     }
     CHECK(csvFields(line) == cols);
     ++rows;
+    // SUCCESS rows (keyframe method) carry 6 positive sigmas.
+    if (line.find(",SUCCESS,") != std::string::npos) {
+      std::vector<std::string> f;
+      std::stringstream ss(line);
+      for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+      REQUIRE(f.size() >= 7);
+      CHECK(f[f.size() - 7] == "1");
+      for (size_t k = f.size() - 6; k < f.size(); ++k) CHECK(std::stod(f[k]) > 0);
+      ++with_cov;
+    }
   }
+  CHECK(with_cov > 0);
   CHECK(rows == 11);
   CHECK(warnings == 1);
   CHECK_THROWS_WITH(TrajectorySink("/nonexistent-dir/x.txt"), Catch::Contains("/nonexistent-dir/x.txt"));

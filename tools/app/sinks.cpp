@@ -37,7 +37,8 @@ std::string StatsCsvSink::header() {
          "ref_cur_tx,ref_cur_ty,ref_cur_tz,ref_cur_qx,ref_cur_qy,ref_cur_qz,ref_cur_qw,"
          "world_cur_tx,world_cur_ty,world_cur_tz,world_cur_qx,world_cur_qy,world_cur_qz,world_cur_qw,"
          "t_detect_ms,t_depth_ms,t_match_ms,t_ransac1_ms,t_ransac2_ms,t_refine_ms,t_total_ms,"
-         "captured,processed,dropped,skipped";
+         "captured,processed,dropped,skipped,"
+         "cov_valid,sigma_tx_m,sigma_ty_m,sigma_tz_m,sigma_rx_rad,sigma_ry_rad,sigma_rz_rad";
 }
 
 StatsCsvSink::StatsCsvSink(const std::string& path) : out_(path, "stats file") { out_.writeLine(header()); }
@@ -73,6 +74,12 @@ void StatsCsvSink::onFrame(const FrameResult& r, const RunCounters& c) {
   os << ',' << r.times.detect << ',' << r.times.depth << ',' << r.times.match << ',' << r.times.ransac1 << ','
      << r.times.ransac2 << ',' << r.times.refine << ',' << r.times.total;
   os << ',' << c.captured << ',' << c.processed << ',' << c.dropped << ',' << c.skipped;
+  // Square roots of the diagonal of cov_ref_cur (camera frame, [t; rot]); empty when unset.
+  os << ',' << (r.cov_valid ? 1 : 0) << std::setprecision(4);
+  for (int i = 0; i < 6; ++i) {
+    os << ',';
+    if (r.cov_valid) os << std::sqrt(std::max(r.cov_ref_cur(i, i), 0.0));
+  }
   out_.writeLine(os.str());
   ++rows_;
 }
