@@ -1,4 +1,5 @@
 #include "lcm/bus.hpp"
+#include "core/robust_motion.hpp"
 #include "lcm/wire_check.hpp"
 
 #include "rgbdvo/version.hpp"
@@ -12,6 +13,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <atomic>
@@ -418,6 +420,9 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   o.dropped_frames = static_cast<int64_t>(dropped_frames);
   o.skipped_frames = static_cast<int64_t>(skipped_frames);
   o.params_version = r.params_version;
+  o.covariance_valid = r.cov_valid;
+  const Eigen::Matrix<double, 6, 6> cov = r.cov_valid ? conjugateCovariance(r.cov_ref_cur, m.T_body_cam) : Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 36; ++i) o.covariance[i] = cov(i / 6, i % 6);
   return m.push(std::move(it), 2);
 }
 
@@ -544,6 +549,8 @@ struct LcmListener::Impl {
     st.skipped_frames = m.skipped_frames;
     st.params_version = m.params_version;
     st.t_total_ms = m.t_total_ms;
+    st.covariance_valid = m.covariance_valid;
+    st.sigma_t_m = m.covariance_valid ? std::sqrt(std::max(0.0, (m.covariance[0] + m.covariance[7] + m.covariance[14]) / 3)) : 0.0;
     if (keep_history) {
       seqs.push_back(m.seq);
       odo_utimes.push_back(m.utime);

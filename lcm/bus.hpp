@@ -176,6 +176,8 @@ struct ListenerStats {
   int64_t dropped_frames = 0, skipped_frames = 0;
   int params_version = 0;
   double t_total_ms = 0;
+  bool covariance_valid = false;   ///< the latest odometry_t carried a covariance
+  double sigma_t_m = 0;            ///< its RMS translation sigma, sqrt(mean of the 3 variances), metres
   // latest tuning event
   bool have_tuning = false;
   int tuning_kind = 0;

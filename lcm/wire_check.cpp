@@ -1,7 +1,9 @@
 #include "lcm/wire_check.hpp"
 
+#include <algorithm>
 #include <climits>
 #include <cstdint>
+#include <vector>
 
 namespace rgbdvo {
 namespace lcmwire {
@@ -134,7 +136,30 @@ WireCheck check(const void* data, size_t size, const rgbdvo::odometry_t*) {
     w.fixed("t_detect_ms .. t_total_ms", kF32, 7);
     w.fixed("dropped_frames, skipped_frames", kI64, 2);
     w.fixed("params_version", kI32);
+    w.fixed("covariance_valid", kBool);
+    w.fixed("covariance", kF64, 36);
   });
+}
+
+WireCheck decodeChecked(const void* data, size_t size, rgbdvo::odometry_t& msg) {
+  // An odometry_t from before covariance_valid and covariance were appended: the same fields
+  // (all fixed-size, kBeforeCovarianceSize bytes) under another fingerprint. Decoded as the
+  // current type with the appended fields zero (covariance_valid false).
+  constexpr uint64_t kBeforeCovariance = 0x1b505cace1f67883ULL;
+  constexpr size_t kBeforeCovarianceSize = 187;
+  const auto* p = static_cast<const uint8_t*>(data);
+  uint64_t fp = 0;
+  if (size >= 8)
+    for (int i = 0; i < 8; ++i) fp = (fp << 8) | p[i];
+  if (fp != kBeforeCovariance) return decodeChecked<rgbdvo::odometry_t>(data, size, msg);
+  std::vector<uint8_t> buf(p, p + std::min(size, kBeforeCovarianceSize));
+  const uint64_t now = static_cast<uint64_t>(rgbdvo::odometry_t::getHash());
+  for (int i = 0; i < 8; ++i) buf[i] = static_cast<uint8_t>(now >> (8 * (7 - i)));
+  if (buf.size() == kBeforeCovarianceSize) buf.resize(kBeforeCovarianceSize + kBool + 36 * kF64, 0);
+  WireCheck c = decodeChecked<rgbdvo::odometry_t>(buf.data(), buf.size(), msg);
+  if (!c.ok) c.why = "odometry_t from before the covariance fields: " + c.why;
+  else c.size = kBeforeCovarianceSize;
+  return c;
 }
 
 WireCheck check(const void* data, size_t size, const rgbdvo::tuning_event_t*) {

@@ -69,5 +69,9 @@ WireCheck decodeChecked(const void* data, size_t size, Msg& msg) {
   return c;
 }
 
+/// odometry_t: as the template, and a message from before its covariance fields (the older
+/// fingerprint) is decoded too, with covariance_valid false and the covariance zero.
+WireCheck decodeChecked(const void* data, size_t size, rgbdvo::odometry_t& msg);
+
 }  // namespace lcmwire
 }  // namespace rgbdvo

@@ -2,7 +2,9 @@
 // subscriber, the non-blocking publisher queue, log files, and clear errors for bad URLs.
 #ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
+#include "core/robust_motion.hpp"
 #include "lcm/bus.hpp"
+#include "lcm/wire_check.hpp"
 #include "test_support.hpp"
 #include "tools/app/runtime.hpp"
 #include "tools/app/sinks.hpp"
@@ -180,6 +182,82 @@ TEST_CASE("Published messages carry the frame result's fields, quaternions w-fir
   CHECK(p.rotation_rate[2] == Approx(2.0));        // 0.2 rad in 0.1 s, about camera z
   CHECK(p.accel[0] == 0);
   CHECK(got_p[0].vel[0] == 0);                     // first message: no difference yet
+}
+
+TEST_CASE("odometry_t carries the frame's covariance in the body frame, and an odometry_t from before the covariance fields still decodes") {
+  auto bus = LcmBus::open("memq://");
+  std::vector<rgbdvo::odometry_t> got;
+  struct H {
+    std::vector<rgbdvo::odometry_t>* o;
+    void odo(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::odometry_t* m) { o->push_back(*m); }
+  } h{&got};
+  bus->lcm().subscribe("RGBDVO_ODOMETRY", &H::odo, &h);
+  Eigen::Matrix<double, 6, 6> C;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) C(i, j) = (i == j ? 1e-4 * (i + 1) : 1e-6 * (i + j));
+  Eigen::Isometry3d T_body_cam = Eigen::Isometry3d::Identity();
+  T_body_cam.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // camera z forward = body x
+  T_body_cam.translation() = Eigen::Vector3d(0.1, 0, 0.3);
+  {
+    LcmPublisher pub(bus, LcmChannels{});
+    pub.setBodyFrame(T_body_cam);
+    FrameResult r;
+    r.seq = 1;
+    r.utime = 1000;
+    r.status = VoStatus::kSuccess;
+    r.cov_valid = true;
+    r.cov_ref_cur = C;
+    REQUIRE(pub.publishFrame(r, 0, 0));
+    FrameResult first;
+    first.seq = 2;
+    first.utime = 2000;
+    first.status = VoStatus::kFirstFrame;
+    REQUIRE(pub.publishFrame(first, 0, 0));
+    REQUIRE(pub.flush(2));
+  }
+  for (int i = 0; i < 4; ++i) bus->lcm().handleTimeout(200);
+  REQUIRE(got.size() == 2);
+  CHECK(got[0].covariance_valid);
+  const Eigen::Matrix<double, 6, 6> expect = conjugateCovariance(C, T_body_cam);
+  for (int i = 0; i < 36; ++i) CHECK(got[0].covariance[i] == Approx(expect(i / 6, i % 6)).margin(1e-15));
+  // Independently of the conjugation: the rotation block is only re-axed (the lever arm moves
+  // translation only), so the variance about body x (forward) is the camera's about z, about
+  // body y (left) the camera's about -x.
+  CHECK(got[0].covariance[3 * 6 + 3] == Approx(C(5, 5)));
+  CHECK(got[0].covariance[4 * 6 + 4] == Approx(C(3, 3)));
+  CHECK(got[0].covariance[3 * 6 + 4] == Approx(-C(5, 3)));
+  CHECK_FALSE(got[1].covariance_valid);
+  for (double v : got[1].covariance) CHECK(v == 0);
+
+  // The bytes of the older type: the same fields up to params_version, its own fingerprint.
+  rgbdvo::odometry_t m{};
+  m.utime = 42;
+  m.seq = 9;
+  m.params_version = 5;
+  m.translation[1] = 0.25;
+  m.covariance_valid = true;
+  std::vector<uint8_t> bytes(static_cast<size_t>(m.getEncodedSize()));
+  REQUIRE(m.encode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
+  bytes.resize(bytes.size() - 1 - 36 * 8);
+  const uint64_t before = 0x1b505cace1f67883ULL;
+  for (int i = 0; i < 8; ++i) bytes[i] = static_cast<uint8_t>(before >> (8 * (7 - i)));
+  CHECK_FALSE(lcmwire::checkWire<rgbdvo::odometry_t>(bytes.data(), bytes.size()).ok);
+  rgbdvo::odometry_t back{};
+  back.covariance_valid = true;
+  const lcmwire::WireCheck c = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
+  INFO(c.why);
+  REQUIRE(c.ok);
+  CHECK(c.size == bytes.size());
+  CHECK(back.utime == 42);
+  CHECK(back.seq == 9);
+  CHECK(back.params_version == 5);
+  CHECK(back.translation[1] == 0.25);
+  CHECK_FALSE(back.covariance_valid);
+  // A truncated old message is refused, saying so.
+  bytes.resize(100);
+  const lcmwire::WireCheck bad = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
+  CHECK_FALSE(bad.ok);
+  CHECK_THAT(bad.why, Catch::Contains("before the covariance"));
 }
 
 TEST_CASE("A tuning event round-trips every field, extras included") {

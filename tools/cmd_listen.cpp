@@ -63,6 +63,7 @@ std::string secondLine(double t_s, const ListenerStats& st, const ListenerStats&
     os << " seq " << st.last_seq << " " << LcmListener::statusName(st.status) << " survivors " << st.n_loop2
        << " vo " << st.t_total_ms << " ms dropped " << st.dropped_frames << " skipped " << st.skipped_frames
        << " params v" << st.params_version;
+  if (st.have_seq && st.covariance_valid) os << std::setprecision(2) << " sigma " << 1e3 * st.sigma_t_m << " mm" << std::setprecision(1);
   os << " | gaps " << st.gaps << " (" << st.missing << " missing)";
   if (st.out_of_order) os << " out-of-order " << st.out_of_order;
   os << " | tuning ";

@@ -34,6 +34,18 @@ STATUS = {0: "SUCCESS", 1: "FIRST_FRAME", 2: "INSUFFICIENT_FEATURES", 3: "INSUFF
           4: "RANSAC_FAILED", 5: "BAD_FRAME"}
 KIND = {0: "STARTED", 1: "NEW_BEST", 2: "FINISHED", 3: "ABORTED"}
 
+# odometry_t before covariance_valid and covariance[36] were appended: its fingerprint and its
+# (fixed) size. Such a message is decoded as the current type with no covariance, as the C++
+# listener does (lcm/wire_check.cpp).
+ODOMETRY_BEFORE_COVARIANCE = bytes.fromhex("1b505cace1f67883")
+ODOMETRY_BEFORE_COVARIANCE_SIZE = 187
+
+
+def decode_odometry(odometry_t, data):
+    if data[:8] == ODOMETRY_BEFORE_COVARIANCE and len(data) == ODOMETRY_BEFORE_COVARIANCE_SIZE:
+        data = odometry_t._get_packed_fingerprint() + data[8:] + bytes(1 + 36 * 8)
+    return odometry_t.decode(data)
+
 
 class Stats:
     def __init__(self):
@@ -91,7 +103,7 @@ def main():
 
     def on_odometry(_ch, data):
         try:
-            m = odometry_t.decode(data)
+            m = decode_odometry(odometry_t, data)
         except ValueError:
             st.decode_errors += 1
             return
@@ -152,6 +164,9 @@ def main():
                 o = st.odo
                 line += (f" seq {o.seq} {STATUS.get(o.status, o.status)} survivors {o.n_loop2}"
                          f" dropped {o.dropped_frames} skipped {o.skipped_frames} params v{o.params_version}")
+                if o.covariance_valid:
+                    sigma = (max(0.0, sum(o.covariance[i] for i in (0, 7, 14)) / 3)) ** 0.5
+                    line += f" sigma {1e3 * sigma:.2f} mm"
             line += f" | gaps {st.gaps} ({st.missing} missing) | tuning "
             line += (f"{KIND.get(st.tuning.kind, st.tuning.kind)} job {st.tuning.job_id}" if st.tuning else "none")
             print(line, flush=True)
