@@ -36,7 +36,7 @@ std::string CameraIntrinsics::validate() const {
 }
 
 std::vector<std::string> CameraIntrinsics::presetNames() {
-  return {"ros_default", "tum_fr1", "tum_fr2", "tum_fr3"};
+  return {"ros_default", "tum_fr1", "tum_fr2", "tum_fr3", "kinect_v1", "xtion", "astra", "d435", "d455", "azure_kinect"};
 }
 
 CameraIntrinsics CameraIntrinsics::preset(const std::string& name) {
@@ -54,6 +54,20 @@ CameraIntrinsics CameraIntrinsics::preset(const std::string& name) {
   }
   if (name == "tum_fr3") {
     c.fx = 535.4; c.fy = 539.2; c.cx = 320.1; c.cy = 247.6;
+    return c;
+  }
+  // Nominal 640x480 pinholes of common sensors (no distortion, principal point at the image
+  // centre) for depth registered to colour, from each maker's driver defaults or field of view. The
+  // depth scale is that of the sensor's own SDK (1 mm units); TUM's PNGs use 5000 instead.
+  if (name == "kinect_v1" || name == "xtion" || name == "astra" || name == "d435" || name == "d455" ||
+      name == "azure_kinect") {
+    c.depth_scale = 1000.0;
+    if (name == "kinect_v1") c.fx = c.fy = 525.0;
+    else if (name == "xtion") c.fx = c.fy = 570.3422;
+    else if (name == "astra") c.fx = c.fy = 554.3;
+    else if (name == "d435") c.fx = c.fy = 616.2;
+    else if (name == "d455") c.fx = c.fy = 384.0, c.rolling_shutter_ms = 0.0;  // global-shutter colour
+    else c.fx = c.fy = 320.0;
     return c;
   }
   std::string known;

@@ -51,7 +51,10 @@ struct CameraIntrinsics {
   std::string validate() const;
 
   /// Named presets: "ros_default" (525/525/319.5/239.5, what TUM recommends for its registered
-  /// depth), "tum_fr1", "tum_fr2", "tum_fr3" (TUM calibrations, with distortion for fr1/fr2).
+  /// depth), "tum_fr1", "tum_fr2", "tum_fr3" (TUM calibrations, with distortion for fr1/fr2),
+  /// and nominal 640x480 pinholes with 1 mm depth (depth_scale 1000) for "kinect_v1", "xtion",
+  /// "astra" (OpenNI2), "d435", "d455" (RealSense, colour-aligned depth) and "azure_kinect"
+  /// (2048x1536 colour mode scaled to 640x480, depth transformed to colour).
   /// Throws std::invalid_argument naming the preset and listing the known ones.
   static CameraIntrinsics preset(const std::string& name);
   static std::vector<std::string> presetNames();

@@ -53,7 +53,8 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
                        first, when the VO falls behind; without it replay processes every frame,
                        .oni recordings too: openni2:FILE.oni plays at ?speed=0 unless given)
   --queue N            frames buffered between capture and VO (default 4)
-  --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or YAML file
+  --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3, kinect_v1,
+                       xtion, astra, d435, d455, azure_kinect) or YAML file
   --seed S             RANSAC seed (and synthetic sources' seed)
   --frames N           stop after N frames
   --gt GT.txt          ground truth (TUM format) for ATE/RPE

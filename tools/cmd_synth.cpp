@@ -24,7 +24,7 @@ const char* kUsage =
     "  --no-depth-noise / --no-colour-noise   switch off one of the two\n"
     "  --no-exposure    ignore the scenario's exposure schedule\n"
     "  --blur-ms MS     rotational motion blur exposure time (default: the scenario's; 0 = off)\n"
-    "  --camera PRESET  render with a camera preset (ros_default, tum_fr1, ...; default ros_default)\n"
+    "  --camera PRESET  render with a camera preset (ros_default, tum_fr1, d435, ...; default ros_default)\n"
     "  --progress       show progress even when stderr is not a terminal; --quiet: never\n";
 
 void list() {
