@@ -17,7 +17,8 @@ std::string CameraIntrinsics::validate() const {
   std::ostringstream os;
   // Written as !(in range) so that NaN fails every check.
   if (!(fx >= 1 && fx <= 1e5)) os << "camera.fx = " << fx << ": must be a finite focal length in [1, 100000] px";
-  else if (!(fy >= 1 && fy <= 1e5)) os << "camera.fy = " << fy << ": must be a finite focal length in [1, 100000] px";
+  else if (!(std::abs(fy) >= 1 && std::abs(fy) <= 1e5))
+    os << "camera.fy = " << fy << ": must be a finite focal length with |fy| in [1, 100000] px (negative: camera y up, as ICL-NUIM)";
   else if (width <= 0 || width > kMaxImageSide) os << "camera.width = " << width << ": must be in [1, " << kMaxImageSide << "]";
   else if (height <= 0 || height > kMaxImageSide) os << "camera.height = " << height << ": must be in [1, " << kMaxImageSide << "]";
   else if (!(cx >= 0 && cx < width)) os << "camera.cx = " << cx << ": must be in [0, width)";
@@ -36,7 +37,7 @@ std::string CameraIntrinsics::validate() const {
 }
 
 std::vector<std::string> CameraIntrinsics::presetNames() {
-  return {"ros_default", "tum_fr1", "tum_fr2", "tum_fr3", "kinect_v1", "xtion", "astra", "d435", "d455", "azure_kinect"};
+  return {"ros_default", "tum_fr1", "tum_fr2", "tum_fr3", "kinect_v1", "xtion", "astra", "d435", "d455", "azure_kinect", "icl_nuim"};
 }
 
 CameraIntrinsics CameraIntrinsics::preset(const std::string& name) {
@@ -68,6 +69,13 @@ CameraIntrinsics CameraIntrinsics::preset(const std::string& name) {
     else if (name == "d435") c.fx = c.fy = 616.2;
     else if (name == "d455") c.fx = c.fy = 384.0, c.rolling_shutter_ms = 0.0;  // global-shutter colour
     else c.fx = c.fy = 320.0;
+    return c;
+  }
+  if (name == "icl_nuim") {
+    // ICL-NUIM's published camera, its negative fy included (POV-Ray renders with camera y up);
+    // rendered images, so a global shutter.
+    c.fx = 481.2; c.fy = -480.0;
+    c.rolling_shutter_ms = 0.0;
     return c;
   }
   std::string known;

@@ -17,7 +17,10 @@ constexpr int kMaxImageSide = 8192;
 /// Intrinsics of the (registered) colour/depth camera.
 struct CameraIntrinsics {
   double fx = 525.0;  ///< focal length, pixels
-  double fy = 525.0;  ///< focal length, pixels
+  /// Focal length, pixels. Negative: the camera's y axis points up the image (ICL-NUIM's
+  /// convention, its fy = -480). Back-projection and projection use the sign as given, so the
+  /// points and the trajectory are in that camera frame, the one its ground truth is in.
+  double fy = 525.0;
   double cx = 319.5;  ///< principal point, pixels
   double cy = 239.5;  ///< principal point, pixels
   int width = 640;    ///< image width, pixels
@@ -46,7 +49,7 @@ struct CameraIntrinsics {
   }
 
   /// Empty when valid, else a message naming the field, its value and the rule. Every value must
-  /// be finite: fx, fy in [1, 1e5] px, width, height in [1, kMaxImageSide], cx in [0, width),
+  /// be finite: fx and |fy| in [1, 1e5] px (fy < 0: see fy), width, height in [1, kMaxImageSide], cx in [0, width),
   /// cy in [0, height), depth_scale in [1, 1e6] raw units per metre, |distortion| <= 1000.
   std::string validate() const;
 
@@ -54,7 +57,8 @@ struct CameraIntrinsics {
   /// depth), "tum_fr1", "tum_fr2", "tum_fr3" (TUM calibrations, with distortion for fr1/fr2),
   /// and nominal 640x480 pinholes with 1 mm depth (depth_scale 1000) for "kinect_v1", "xtion",
   /// "astra" (OpenNI2), "d435", "d455" (RealSense, colour-aligned depth) and "azure_kinect"
-  /// (2048x1536 colour mode scaled to 640x480, depth transformed to colour).
+  /// (2048x1536 colour mode scaled to 640x480, depth transformed to colour); "icl_nuim"
+  /// (481.2 / -480 / 319.5 / 239.5, depth 5000 per metre, global shutter).
   /// Throws std::invalid_argument naming the preset and listing the known ones.
   static CameraIntrinsics preset(const std::string& name);
   static std::vector<std::string> presetNames();

@@ -273,7 +273,7 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
 
 std::vector<Eigen::Matrix3d> Odometry::covariances(const FrameFeatures& f) const {
   std::vector<Eigen::Matrix3d> cov(f.points.size());
-  const double focal = 0.5 * (cam_.fx + cam_.fy);
+  const double focal = 0.5 * (std::abs(cam_.fx) + std::abs(cam_.fy));
   for (size_t i = 0; i < cov.size(); ++i) {
     // Localisation error grows with the keypoint's scale; AKAZE's finest keypoints have size ~4.8 px.
     const double scale = std::max(1.0, static_cast<double>(f.keypoints[i].size) / 4.8);

@@ -192,7 +192,7 @@ void renderView(const Scene& scene, const RayTable& rays, const Eigen::Isometry3
   out.depth_m.create(H, W, CV_32FC1);
   out.surface.create(H, W, CV_16UC1);
   out.cos_inc.create(H, W, CV_32FC1);
-  const double px_angle = 1.0 / std::sqrt(cam.fx * cam.fy);
+  const double px_angle = 1.0 / std::sqrt(std::abs(cam.fx * cam.fy));
   const std::vector<std::vector<int>> tiles = cullBoxes(scene, cam, T_world_cam);
   const int tw = (W + kTile - 1) / kTile;
 

@@ -211,7 +211,37 @@ std::string tumSensorOf(const fs::path& dir) {
   return found;
 }
 
-CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, std::string& how) {
+// ETH3D's calibration.txt: one line "fx fy cx cy" of the (undistorted) images. It gives no
+// size, so the size is that of the first listed colour image; depth is TUM's 5000 per metre, and
+// the benchmark's cameras have a global shutter.
+CameraIntrinsics readEth3dCalibration(const fs::path& file, const fs::path& first_rgb) {
+  std::vector<double> v;
+  readLines(file, [&](const std::vector<std::string>& f, int lineno) {
+    double x[4];
+    if (!v.empty() || f.size() != 4 || !parseStamp(f[0], x[0]) || !parseStamp(f[1], x[1]) || !parseStamp(f[2], x[2]) ||
+        !parseStamp(f[3], x[3]))
+      throw SourceError(file.string() + ":" + std::to_string(lineno) + ": expected one line 'fx fy cx cy' (ETH3D calibration)");
+    v.assign(x, x + 4);
+  });
+  if (v.empty()) throw SourceError(file.string() + ": empty, expected one line 'fx fy cx cy' (ETH3D calibration)");
+  CameraIntrinsics c;
+  c.fx = v[0], c.fy = v[1], c.cx = v[2], c.cy = v[3];
+  c.rolling_shutter_ms = 0.0;
+  cv::Mat first;
+  try {
+    first = cv::imread(first_rgb.string(), cv::IMREAD_UNCHANGED);
+  } catch (const std::exception&) {
+    first.release();
+  }
+  if (first.empty())
+    throw SourceError(file.string() + ": gives no image size and the first colour image " + first_rgb.string() +
+                      " cannot be read, expected a readable image (or give a camera file with width and height)");
+  c.width = first.cols, c.height = first.rows;
+  if (const std::string e = c.validate(); !e.empty()) throw SourceError(file.string() + ": " + e);
+  return c;
+}
+
+CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, const fs::path& first_rgb, std::string& how) {
   if (!opt.camera_file.empty() && !opt.camera_preset.empty())
     throw SourceError("camera: both a preset ('" + opt.camera_preset + "') and a file ('" + opt.camera_file +
                       "') given, expected one");
@@ -233,6 +263,11 @@ CameraIntrinsics chooseCamera(const fs::path& dir, const SourceOptions& opt, std
     throw;
   } catch (const std::exception& e) {
     throw SourceError(e.what());
+  }
+  if (const fs::path eth3d = dir / "calibration.txt"; present(eth3d)) {
+    CameraIntrinsics c = readEth3dCalibration(eth3d, first_rgb);
+    how = eth3d.string() + " (ETH3D, " + std::to_string(c.width) + "x" + std::to_string(c.height) + " from the first image)";
+    return c;
   }
   // A folder of one of TUM's sensors: its published pinhole (focal lengths and principal point).
   // The distortion terms are left out: the images and the registered depth are used as they
@@ -345,7 +380,7 @@ std::unique_ptr<FrameSource> makeTumSource(const std::string& dir_or_file, const
   if (fs::is_directory(arg, ec)) {
     root = arg;
     fs::path assoc;
-    for (const char* name : {"associations.txt", "associate.txt"})
+    for (const char* name : {"associations.txt", "associate.txt", "associated.txt"})
       if (present(root / name)) {
         assoc = root / name;
         break;
@@ -364,7 +399,8 @@ std::unique_ptr<FrameSource> makeTumSource(const std::string& dir_or_file, const
     throw SourceError("tum:" + dir_or_file + ": neither a folder nor an associations file");
   }
   std::string cam_how;
-  const CameraIntrinsics cam = chooseCamera(root, opt, cam_how);
+  const fs::path first_rgb = fs::path(pairs.front().rgb).is_absolute() ? fs::path(pairs.front().rgb) : root / pairs.front().rgb;
+  const CameraIntrinsics cam = chooseCamera(root, opt, first_rgb, cam_how);
   const std::string desc =
       "tum:" + dir_or_file + " (" + std::to_string(pairs.size()) + " frames " + how + "; camera " + cam_how + ")";
   return std::make_unique<TumSource>(root, std::move(pairs), cam, desc);
