@@ -14,9 +14,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-// Factor on the refinement's covariance (FrameResult::cov_ref_cur): the RGB-D noise model's
-// covariance is the spread of the estimate only as far as the model is right.
-constexpr double kCovarianceScale = 1.0;
 // A pose carried by the motion prior: the velocity may have changed by up to this much since the
 // last tracked frame (1 sigma; a hand-held camera's), m/s and rad/s.
 constexpr double kCarriedSpeed = 0.5;
@@ -390,7 +387,7 @@ Odometry::Estimate Odometry::estimatePairs(const Reference& ref, const FrameFeat
   e.residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
   const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
   e.cov_ok = mc.ok;
-  e.cov = kCovarianceScale * mc.cov;
+  e.cov = params_.cov_scale * mc.cov;  // the model's spread times the calibration (VoParams::cov_scale)
   e.pairs.reserve(rr.inliers.size());
   for (int k : rr.inliers) e.pairs.emplace_back(matches[k].prev, matches[k].cur);
   e.ok = true;
@@ -420,7 +417,7 @@ void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const
   e->residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
   const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
   e->cov_ok = mc.ok;
-  e->cov = kCovarianceScale * mc.cov;
+  e->cov = params_.cov_scale * mc.cov;
 }
 
 void Odometry::setCovariance(FrameResult* r, const Estimate* e) {

@@ -38,6 +38,7 @@ const std::vector<ParamSpec>& paramTable() {
       {"refine_gate", "sigma", 0.5, 20.0, &VoParams::refine_gate, "keyframe method: Mahalanobis gate after the first refinement", false},
       {"depth_noise_k", "1/m", 0.0, 0.1, &VoParams::depth_noise_k, "keyframe method: axial depth noise sigma_z = k z^2", false},
       {"pixel_noise_px", "px", 0.05, 20.0, &VoParams::pixel_noise_px, "keyframe method: keypoint localisation noise at the finest scale", false},
+      {"cov_scale", "", 1e-3, 1e6, &VoParams::cov_scale, "keyframe method: factor on the reported covariance (400: calibrated on TUM fr1_xyz; the renderer wants ~0.16)", true},
       {"motion_prior", "", 0, 1, &VoParams::motion_prior, "keyframe method: 1 = constant-velocity prior (hypothesis + bridge over failed frames)", false},
       {"depth_sync", "", 0, 1, &VoParams::depth_sync, "keyframe method: 1 = move keypoint depth to the colour image's capture time (unsynchronised streams)", false},
       {"min_inlier_ratio", "ratio", 0.0, 1.0, &VoParams::min_inlier_ratio, "keyframe method: an estimate whose refined inliers are a smaller fraction of its pairs fails", false},

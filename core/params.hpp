@@ -75,6 +75,13 @@ struct VoParams {
   double refine_gate = 3.0;       ///< drop pairs whose Mahalanobis error exceeds this after a first refinement, sigmas
   double depth_noise_k = 0.004;   ///< axial depth noise sigma_z = k z^2, 1/m (Kinect's own is ~1.4e-3; larger absorbs registration error)
   double pixel_noise_px = 0.5;    ///< keypoint localisation noise at the finest scale, pixels
+  /// Factor on the reported covariance (FrameResult::cov_ref_cur) of a tracked frame; the
+  /// estimate itself does not use it. The noise model above spreads per-keypoint errors that
+  /// average down with the inlier count; a real sensor's systematic errors (depth registration,
+  /// rolling shutter, stream offsets) do not. 400: mean NEES 6 on TUM fr1_xyz (Kinect v1),
+  /// checked on fr1_rpy (5.5); the renderer's noise matches the model and wants ~0.16
+  /// (docs/measurements/2026-12-20-covariance.md, tools/bench/bench_cov.cpp).
+  double cov_scale = 400.0;
   int motion_prior = 1;           ///< 1: constant-velocity prediction scored as a hypothesis and carried through failed frames
   /// 1: move each keypoint's depth from the depth image's capture time to the colour image's
   /// (the keypoint's pixel is the colour image's) with the constant-velocity motion; matters

@@ -41,6 +41,15 @@ endforeach()
 add_test(NAME test_names_unsplit
   COMMAND ${CMAKE_COMMAND} "-DEXES=${RGBDVO_TEST_EXES}" -P ${CMAKE_CURRENT_SOURCE_DIR}/check_test_names.cmake)
 
+# Covariance consistency on a short render of the scenario the renderer's cov_scale (0.16) was
+# not fitted on (docs/measurements/2026-12-20-covariance.md): bench_cov exits 1 when the mean
+# NEES of the tracked frames leaves [2, 18] (expected 6).
+if(TARGET bench_cov)
+  add_test(NAME "bench_cov: synth:robot, 120 frames, cov_scale 0.16: mean NEES in [2, 18]"
+    COMMAND bench_cov --synth robot --frames 120 --cov-scale 0.16 --band-lo 2 --band-hi 18)
+  set_tests_properties("bench_cov: synth:robot, 120 frames, cov_scale 0.16: mean NEES in [2, 18]" PROPERTIES TIMEOUT 300)
+endif()
+
 # Extra test assets (e.g. the synthetic OpenNI2 driver) add themselves here; downstream/ is a
 # separate project, configured by its check script.
 file(GLOB RGBDVO_TEST_SUBDIRS LIST_DIRECTORIES true CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*/CMakeLists.txt)

@@ -162,13 +162,19 @@ TEST_CASE("conjugateCovariance maps a perturbation of T to that of A T A^-1") {
   CHECK(symmetricPositiveDefinite(Cb));
 }
 
-TEST_CASE("keyframe method sets a covariance on every frame with a motion, larger when the prior carries the pose; paper method leaves it unset") {
+TEST_CASE("keyframe method sets a covariance on every frame with a motion, larger when the prior carries the pose, none from the paper method") {
   synth::SequenceOptions o;
   o.frames = 8;
   synth::Sequence seq("textured", o);
-  VoParams kp;  // keyframe method, the defaults
+  VoParams kp;  // keyframe method, the defaults but the noise model's own covariance (no calibration)
+  kp.cov_scale = 1.0;
   Odometry vo(seq.camera(), kp);
+  // cov_scale multiplies a tracked frame's covariance and changes nothing else.
+  VoParams kp2 = kp;
+  kp2.cov_scale = 400.0;
+  Odometry vo2(seq.camera(), kp2);
   Mat6 last = Mat6::Zero();
+  Eigen::Isometry3d last_T = Eigen::Isometry3d::Identity();
   for (int i = 0; i < 6; ++i) {
     const FrameResult r = vo.process(seq.frame(i));
     if (i == 0) {
@@ -180,6 +186,13 @@ TEST_CASE("keyframe method sets a covariance on every frame with a motion, large
     REQUIRE(r.cov_valid);
     CHECK(symmetricPositiveDefinite(r.cov_ref_cur));
     last = r.cov_ref_cur;
+    last_T = r.T_ref_cur;
+  }
+  for (int i = 0; i < 6; ++i) {
+    const FrameResult r2 = vo2.process(seq.frame(i));
+    if (i < 5) continue;
+    CHECK(r2.T_ref_cur.matrix() == last_T.matrix());
+    CHECK((r2.cov_ref_cur - 400.0 * last).norm() <= 1e-9 * last.norm() * 400.0);
   }
   // A frame without depth: no keypoints, the pose is carried by the motion prior.
   Frame blank = seq.frame(6);

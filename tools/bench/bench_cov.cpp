@@ -7,10 +7,13 @@
 // consistent 6-DoF estimate E[NEES] = 6 and 95% of the frames fall below chi2_6(0.95) = 12.59.
 // Tracked frames and frames carried by the motion prior are counted apart.
 //
-// Calibration: a single factor k on the covariance (C -> k C divides every NEES by k) is fitted
-// on the first source (k = its mean NEES / 6) and checked on the others, which did not choose it.
+// Calibration: the covariance is reported as VoParams::cov_scale times the noise model's
+// (--cov-scale overrides the parameter set's). A further factor k (C -> k C divides every NEES by
+// k) is fitted on the first source (k = its mean NEES / 6) and checked on the others, which did
+// not choose it; cov_scale x k is then the calibrated cov_scale for that first source.
+// Exit 1 when a source's mean NEES (tracked frames, as reported) is outside [--band-lo, --band-hi].
 //
-//   build/bin/bench_cov [--synth textured,robot] [--frames 900] [--seed 0]
+//   build/bin/bench_cov [--synth textured,robot] [--frames 900] [--seed 0] [--cov-scale S]
 //                       [--tum ../shared/data/tum_fr1_xyz,../shared/data/tum_fr1_rpy] [--per-frame]
 #include "config/config.hpp"
 #include "core/odometry.hpp"
@@ -167,14 +170,19 @@ void report(const std::string& label, const std::vector<Sample>& v, double k) {
 
 int main(int argc, char** argv) {
   try {
-    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"per-frame"}, {"synth", "frames", "seed", "tum", "params", "band-lo", "band-hi"});
+    const cli::Args a(std::vector<std::string>(argv + 1, argv + argc), {"per-frame"}, {"synth", "frames", "seed", "tum", "params", "band-lo", "band-hi", "cov-scale"});
     const std::vector<std::string> scenarios = splitList(a.get("synth", "textured,robot"));
     const std::vector<std::string> tums = splitList(a.get("tum", ""));
     const int frames = static_cast<int>(a.getInt("frames", 900, 1, 100000));
     const uint64_t seed = a.getUnsigned64("seed", 0);
     const std::string pname = a.get("params", kDefaultParams);
     const double band_lo = a.getDouble("band-lo", 2.0), band_hi = a.getDouble("band-hi", 18.0);
-    const VoParams params = resolveParams(pname);
+    VoParams params = resolveParams(pname);
+    if (a.has("cov-scale")) params.cov_scale = a.getDouble("cov-scale", params.cov_scale);
+    if (const std::string e = validate(params); !e.empty()) {
+      std::cerr << "bench_cov: " << e << "\n";
+      return 2;
+    }
     if (params.vo_method() != VoMethod::kKeyframe) {
       std::cerr << "bench_cov: --params " << pname << ": the covariance is the keyframe method's (method: keyframe expected)\n";
       return 2;
@@ -213,23 +221,24 @@ int main(int argc, char** argv) {
     }
     if (runs.empty()) return 0;
     const double k = runs.front().tracked.empty() ? 1.0 : meanNees(runs.front().tracked) / 6.0;
-    std::printf("bench_cov: params %s, seed %llu; NEES of T_ref_cur's error against the ground truth (left perturbation, [t; rot])\n",
-                pname.c_str(), static_cast<unsigned long long>(seed));
-    std::printf("  scale k fitted on %s (tracked frames): %.3f (covariance x k makes its mean NEES 6)\n", runs.front().name.c_str(), k);
+    std::printf("bench_cov: params %s, cov_scale %g, seed %llu; NEES of T_ref_cur's error against the ground truth (left perturbation, [t; rot])\n",
+                pname.c_str(), params.cov_scale, static_cast<unsigned long long>(seed));
+    std::printf("  scale k fitted on %s (tracked frames): %.4g (covariance x k makes its mean NEES 6: cov_scale %.4g)\n", runs.front().name.c_str(), k,
+                k * params.cov_scale);
     int outside = 0;
     for (size_t i = 0; i < runs.size(); ++i) {
       const Run& r = runs[i];
       std::printf("  %s: %d frames, %zu tracked, %zu carried by the prior, %d without covariance, %d without ground truth\n", r.name.c_str(),
                   r.frames, r.tracked.size(), r.carried.size(), r.no_cov, r.no_gt);
-      std::printf("   raw covariance:\n");
+      std::printf("   covariance as reported (cov_scale %g):\n", params.cov_scale);
       report("tracked", r.tracked, 1.0);
       report("carried", r.carried, 1.0);
-      std::printf("   covariance x %.3f%s:\n", k, i == 0 ? " (fitted here)" : " (fitted on the first source, checked here)");
+      std::printf("   covariance x %.4g%s:\n", k, i == 0 ? " (fitted here)" : " (fitted on the first source, checked here)");
       report("tracked", r.tracked, k);
       const double m = r.tracked.empty() ? 0 : meanNees(r.tracked);
       const bool in = m >= band_lo && m <= band_hi;
       if (!r.tracked.empty() && !in) ++outside;
-      std::printf("   raw mean NEES %.2f %s the band [%g, %g]\n", m, in ? "inside" : "OUTSIDE", band_lo, band_hi);
+      std::printf("   mean NEES as reported %.2f %s the band [%g, %g]\n", m, in ? "inside" : "OUTSIDE", band_lo, band_hi);
     }
     return outside ? 1 : 0;
   } catch (const cli::UsageError& e) {
