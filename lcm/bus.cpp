@@ -369,8 +369,10 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   Impl::Item it;
   it.is_frame = true;
 
-  // bot_core.pose_t: the body in the local frame; vel in the local frame, rotation_rate in the
-  // body frame (both by finite difference against the previous published pose).
+  // bot_core.pose_t (libbot2's bot_core/pose_t.lcm): the body in the local frame; vel and
+  // rotation_rate both expressed in the local frame, by finite difference against the previous
+  // published pose. rotation_rate is the rotation vector of R_cur R_prev^T (the rotation in
+  // local axes), not of R_prev^T R_cur (the same rotation in the previous body axes).
   rgbdvo::pose_t& p = it.pose;
   const Eigen::Isometry3d T = bodyPose(m.T_body_cam, r.T_world_cur);
   p.utime = r.utime;
@@ -379,7 +381,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   const double dt_s = m.have_prev ? 1e-6 * static_cast<double>(r.utime - m.prev_utime) : 0.0;
   if (dt_s > 0) {
     const Eigen::Vector3d v = (T.translation() - m.prev_T_local_body.translation()) / dt_s;
-    const Eigen::AngleAxisd aa(m.prev_T_local_body.rotation().transpose() * T.rotation());
+    const Eigen::AngleAxisd aa(T.rotation() * m.prev_T_local_body.rotation().transpose());
     const Eigen::Vector3d w = aa.axis() * aa.angle() / dt_s;
     for (int i = 0; i < 3; ++i) {
       p.vel[i] = v[i];
@@ -467,7 +469,7 @@ bool LcmPublisher::publishInfo(const std::string& source, const std::string& par
   for (int i = 0; i < 3; ++i) m.body_camera_translation[i] = T.translation()[i];
   quatWxyz(T.rotation(), m.body_camera_orientation);
   m.frames = "pose_t: body (x forward, y left, z up) in the local frame (the body frame at the first frame), "
-             "vel in the local frame, rotation_rate in the body frame; odometry_t: the body's relative motion; "
+             "vel and rotation_rate in the local frame (as bot_core); odometry_t: the body's relative motion; "
              "T_local_body = T_body_camera * T_world_cam * T_body_camera^-1";
   return impl_->push(std::move(it), 1);
 }

@@ -2,6 +2,7 @@
 // subscriber, the non-blocking publisher queue, log files, and clear errors for bad URLs.
 #ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
+#include "config/config.hpp"
 #include "core/robust_motion.hpp"
 #include "lcm/bus.hpp"
 #include "lcm/wire_check.hpp"
@@ -9,6 +10,7 @@
 #include "tools/app/runtime.hpp"
 #include "tools/app/sinks.hpp"
 
+#include "rgbdvo/info_t.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
@@ -19,6 +21,8 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <thread>
 
 using namespace rgbdvo;
@@ -416,6 +420,37 @@ TEST_CASE("A file:// log written by the publisher decodes frame by frame") {
   CHECK(c.rc == 0);
   CHECK(c.out.find("pose=25 odometry=25 ") != std::string::npos);
   CHECK(c.out.find("first_seq=0 last_seq=24 gaps=0 missing=0") != std::string::npos);
+}
+
+TEST_CASE("rgbdvo run's info_t names the method and every knob that ran, the paper's theta first") {
+  const auto dir = tempDir("lcm_info");
+  const std::string log = (dir / "run.lcmlog").string();
+  for (const std::string set : {"op2", "keyframe"}) {
+    CAPTURE(set);
+    const Cmd c = shell(binPath("rgbdvo") + " run --quiet --source synth:textured --frames 3 --params " + set + " --trajectory " +
+                        (dir / "t.txt").string() + " --lcm 'file://" + log + "?mode=w'");
+    INFO(c.out);
+    REQUIRE(c.rc == 0);
+    lcm::LogFile f(log, "r");
+    REQUIRE(f.good());
+    std::string params;
+    while (const lcm::LogEvent* ev = f.readNextEvent())
+      if (ev->channel == "RGBDVO_INFO") {
+        rgbdvo::info_t m;
+        REQUIRE(m.decode(ev->data, 0, ev->datalen) == ev->datalen);
+        params = m.params;
+        break;
+      }
+    INFO(params);
+    const VoParams p = resolveParams(set);
+    CHECK(params.rfind("d_e1_m=", 0) == 0);  // theta first, as before
+    CHECK_THAT(params, Catch::Contains(set == "op2" ? " method=paper " : " method=keyframe "));
+    // Every row of the table appears once, as name=value.
+    for (const ParamSpec& s : paramTable()) CHECK_THAT(params, Catch::Contains(std::string(s.name) + "="));
+    std::ostringstream tau;
+    tau << "tau_a=" << std::setprecision(10) << p.tau_a << " ";
+    CHECK_THAT(params, Catch::Contains(tau.str()));
+  }
 }
 
 TEST_CASE("Malformed or unreachable LCM URLs fail at open with a message saying what is wrong") {

@@ -227,6 +227,19 @@ TEST_CASE("LCM poses are bot_core's body frame: a camera moving along optical z 
     CHECK(got.poses[1].vel[1] == Approx(1.0));
     CHECK(got.odos[1].translation[0] == Approx(0.1));  // relative motion: forward in the body frame
   }
+  SECTION("rolled 90 deg, then turning about local z: rotation_rate is in the local frame (0, 0, 1), not the body frame (0, 1, 0)") {
+    // Identity mount: the body frame is the camera frame as published. The body is rolled 90 deg
+    // about local x, then rotates 0.1 rad about local z in 0.1 s. bot_core's pose_t gives that
+    // rate in local axes; in the (rolled) body's axes the same rotation would be about body y.
+    const Eigen::Isometry3d mount = Eigen::Isometry3d::Identity();
+    const Eigen::Isometry3d T0(Eigen::AngleAxisd(M_PI / 2, Eigen::Vector3d::UnitX()));
+    const Eigen::Isometry3d T1 = Eigen::Isometry3d(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitZ())) * T0;
+    const Received got = publishCameraPoses({T0, T1}, &mount);
+    REQUIRE(got.poses.size() == 2);
+    CHECK(got.poses[1].rotation_rate[0] == Approx(0).margin(1e-9));
+    CHECK(got.poses[1].rotation_rate[1] == Approx(0).margin(1e-9));
+    CHECK(got.poses[1].rotation_rate[2] == Approx(1.0));
+  }
   SECTION("a camera mounted 0.5 m above the body origin: the body starts at the local origin, moves the same") {
     const Eigen::Isometry3d mount = Eigen::Translation3d(0, 0, 0.5) * opticalToBody();
     const Received got = publishCameraPoses({Eigen::Isometry3d::Identity(), Eigen::Isometry3d(Eigen::Translation3d(0, 0, 0.1))}, &mount);

@@ -22,9 +22,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <mutex>
+#include <sstream>
 
 using namespace rgbdvo;
 
@@ -269,9 +271,16 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (params_sink) rt.addSink(params_sink);
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) {
-    std::string theta;
-    for (const auto& n : thetaNames()) theta += (theta.empty() ? "" : " ") + n + "=" + std::to_string(getParam(params, *findParam(n)));
-    publisher->publishInfo(rt.source().describe(), theta);
+    // Every knob that runs: the paper's theta first (what older readers take), then the method by
+    // name and the rest of the table in its order.
+    std::string knobs;
+    for (const ParamSpec& s : paramTable()) {
+      std::ostringstream v;
+      if (std::string(s.name) == "method") v << (params.vo_method() == VoMethod::kKeyframe ? "keyframe" : "paper");
+      else v << std::setprecision(10) << getParam(params, s);
+      knobs += (knobs.empty() ? "" : " ") + std::string(s.name) + "=" + v.str();
+    }
+    publisher->publishInfo(rt.source().describe(), knobs);
     rt.addSink(std::make_shared<LcmSink>(publisher));
   }
 #endif
