@@ -346,6 +346,7 @@ RunConfig loadRunConfig(const std::string& path) {
         else if (full == "lcm.odometry_channel") rc.odometry_channel = text();
         else if (full == "lcm.tuning_channel") rc.tuning_channel = text();
         else if (full == "lcm.info_channel") rc.info_channel = text();
+        else if (full == "lcm.host_utime") rc.lcm_host_utime = boolean();
         else if (full == "online_tuner.enabled") rc.online_enabled = boolean();
         else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = integer(1, 100000);
         else if (full == "online_tuner.window") rc.online_window = integer(2, 1000);

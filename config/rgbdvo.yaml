@@ -18,6 +18,7 @@ lcm:
   odometry_channel: RGBDVO_ODOMETRY
   tuning_channel: RGBDVO_TUNING
   info_channel: RGBDVO_INFO     # rgbdvo.info_t, once at the start: version, source, parameters, T_body_camera
+  host_utime: false             # true: pose_t/odometry_t utime = host wall clock at the frame's receipt (else the source's clock)
 online_tuner:
   enabled: false
   trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops

@@ -94,6 +94,9 @@ struct FrameResult {
   /// growing with the time since it. cov_valid is false for the first frame, a bad frame and the
   /// paper method.
   bool cov_valid = false;
+  /// Host wall clock (microseconds since the Unix epoch) when the runtime received the frame
+  /// from its source; 0 when not set (the odometry never sets or uses it).
+  int64_t host_utime = 0;
   Eigen::Matrix<double, 6, 6> cov_ref_cur = Eigen::Matrix<double, 6, 6>::Zero();
   StageTimesMs times;
 

@@ -259,6 +259,7 @@ struct LcmPublisher::Impl {
   int64_t prev_utime = 0;
   Eigen::Isometry3d prev_T_local_body = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_body_cam = opticalToBody();
+  bool host_utime = false;  // stamp with FrameResult::host_utime (setHostUtime)
   std::thread thread;
 
   bool push(Item&& it, size_t n_messages) {
@@ -354,6 +355,7 @@ LcmPublisher::~LcmPublisher() {
 
 const LcmChannels& LcmPublisher::channels() const { return impl_->channels; }
 void LcmPublisher::setBodyFrame(const Eigen::Isometry3d& T_body_camera) { impl_->T_body_cam = T_body_camera; }
+void LcmPublisher::setHostUtime(bool host) { impl_->host_utime = host; }
 const Eigen::Isometry3d& LcmPublisher::bodyFrame() const { return impl_->T_body_cam; }
 const std::shared_ptr<LcmBus>& LcmPublisher::bus() const { return impl_->bus; }
 
@@ -375,7 +377,10 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   // local axes), not of R_prev^T R_cur (the same rotation in the previous body axes).
   rgbdvo::pose_t& p = it.pose;
   const Eigen::Isometry3d T = bodyPose(m.T_body_cam, r.T_world_cur);
-  p.utime = r.utime;
+  // The rates are differences over the capture clock (r.utime) either way: the host's receipt
+  // time carries the transport's jitter.
+  const int64_t stamp = m.host_utime && r.host_utime != 0 ? r.host_utime : r.utime;
+  p.utime = stamp;
   for (int i = 0; i < 3; ++i) p.pos[i] = T.translation()[i];
   quatWxyz(T.rotation(), p.orientation);
   const double dt_s = m.have_prev ? 1e-6 * static_cast<double>(r.utime - m.prev_utime) : 0.0;
@@ -393,7 +398,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   m.prev_T_local_body = T;
 
   rgbdvo::odometry_t& o = it.odom;
-  o.utime = r.utime;
+  o.utime = stamp;
   o.seq = static_cast<int64_t>(r.seq);
   o.ref_seq = static_cast<int64_t>(r.ref_seq);
   o.status = static_cast<int8_t>(r.status);

@@ -130,6 +130,10 @@ class LcmPublisher {
   /// frame and its rotation_rate in the body frame (bot_core's conventions); odometry_t's
   /// T_ref_cur becomes the body's relative motion. Call before the first publishFrame.
   void setBodyFrame(const Eigen::Isometry3d& T_body_camera);
+  /// true: pose_t.utime and odometry_t.utime are the host's wall clock at the frame's receipt
+  /// (FrameResult::host_utime, set by the runtime; a result without it keeps its utime), so they
+  /// match other host-stamped sensors; false (default): the source's capture time.
+  void setHostUtime(bool host);
   const Eigen::Isometry3d& bodyFrame() const;
 
   /// Queues the frame's pose_t and odometry_t. `dropped_frames` / `skipped_frames` are the

@@ -264,6 +264,42 @@ TEST_CASE("odometry_t carries the frame's covariance in the body frame, and an o
   CHECK_THAT(bad.why, Catch::Contains("before the covariance"));
 }
 
+TEST_CASE("With setHostUtime, pose_t and odometry_t carry the host's receipt time, the rates stay on the capture clock") {
+  auto bus = LcmBus::open("memq://");
+  std::vector<rgbdvo::pose_t> poses;
+  std::vector<rgbdvo::odometry_t> odos;
+  struct H {
+    std::vector<rgbdvo::pose_t>* p;
+    std::vector<rgbdvo::odometry_t>* o;
+    void pose(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::pose_t* m) { p->push_back(*m); }
+    void odo(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::odometry_t* m) { o->push_back(*m); }
+  } h{&poses, &odos};
+  bus->lcm().subscribe("RGBDVO_POSE", &H::pose, &h);
+  bus->lcm().subscribe("RGBDVO_ODOMETRY", &H::odo, &h);
+  {
+    LcmPublisher pub(bus, LcmChannels{});
+    pub.setBodyFrame(Eigen::Isometry3d::Identity());
+    pub.setHostUtime(true);
+    for (int k = 0; k < 3; ++k) {
+      FrameResult r;
+      r.seq = static_cast<uint64_t>(k);
+      r.utime = 100000 * k;                                   // device clock, 10 Hz from 0
+      r.host_utime = k < 2 ? 1'700'000'000'000'000 + 130000 * k : 0;  // receipt, jittered; the last unset
+      r.T_world_cur = Eigen::Translation3d(0.1 * k, 0, 0) * Eigen::Isometry3d::Identity();
+      REQUIRE(pub.publishFrame(r, 0, 0));
+    }
+    REQUIRE(pub.flush(2));
+  }
+  for (int i = 0; i < 6 && odos.size() < 3; ++i) bus->lcm().handleTimeout(200);
+  REQUIRE(poses.size() == 3);
+  REQUIRE(odos.size() == 3);
+  CHECK(poses[0].utime == 1'700'000'000'000'000);
+  CHECK(poses[1].utime == 1'700'000'000'130'000);
+  CHECK(odos[1].utime == poses[1].utime);
+  CHECK(poses[2].utime == 200000);             // no receipt time: the capture time
+  CHECK(poses[1].vel[0] == Approx(1.0));       // 0.1 m in the capture clock's 0.1 s, not the receipt's 0.13 s
+}
+
 TEST_CASE("A tuning event round-trips every field, extras included") {
   auto bus = LcmBus::open("memq://");
   rgbdvo::tuning_event_t got{};

@@ -194,6 +194,7 @@ static int runCommand(const std::vector<std::string>& argv) {
     LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel, cfg.info_channel};
     publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
     publisher->setBodyFrame(cfg.T_body_camera);
+    publisher->setHostUtime(cfg.lcm_host_utime);
   }
 #else
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");

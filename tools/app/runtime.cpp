@@ -34,6 +34,7 @@ struct Runtime::Queue {
     Frame frame;
     std::string error;
     std::chrono::steady_clock::time_point captured{};  ///< when the source delivered it (paced: its due time)
+    int64_t host_utime = 0;  ///< the same instant on the host's wall clock, microseconds since the epoch (FrameResult::host_utime)
   };
 
   explicit Queue(size_t cap) : capacity(cap) {}
@@ -240,6 +241,8 @@ void Runtime::captureLoop() {
       }
       it.frame = std::move(si.frame);
       it.captured = Clock::now();
+      it.host_utime =
+          std::chrono::duration_cast<std::chrono::microseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
     }
     queue_->push(std::move(it), drop);
   }
@@ -332,6 +335,7 @@ void Runtime::voLoop(RunSummary& s) {
     try {
       vt.kf_wait_ms = collectKeyframeDetection(it->frame.seq);
       r = odometry_->process(it->frame);
+      r.host_utime = it->host_utime;
       startKeyframeDetection();
     } catch (const std::exception& e) {
       s.failed = true;
