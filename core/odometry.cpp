@@ -17,6 +17,10 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
+// A pose carried by the motion prior: the velocity may have changed by up to this much since the
+// last tracked frame (1 sigma; a hand-held camera's), m/s and rad/s.
+constexpr double kCarriedSpeed = 0.5;
+constexpr double kCarriedRate = 1.0;
 double msSince(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -132,6 +136,7 @@ void Odometry::reset() {
   last_seq_ = 0;
   depth_ref_.reset();
   no_first_keyframe_why_.clear();
+  cov_last_ok_ = false;
 }
 
 FrameResult Odometry::process(const Frame& f) {
@@ -322,7 +327,7 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
 
 std::vector<Eigen::Matrix3d> Odometry::covariances(const FrameFeatures& f) const {
   std::vector<Eigen::Matrix3d> cov(f.points.size());
-  const double focal = 0.5 * (cam_.fx + cam_.fy);
+  const double focal = 0.5 * (std::abs(cam_.fx) + std::abs(cam_.fy));
   for (size_t i = 0; i < cov.size(); ++i) {
     // Localisation error grows with the keypoint's scale; AKAZE's finest keypoints have size ~4.8 px.
     const double scale = std::max(1.0, static_cast<double>(f.keypoints[i].size) / 4.8);
@@ -437,6 +442,9 @@ Odometry::Estimate Odometry::estimatePairs(const Reference& ref, const FrameFeat
     return e;
   }
   e.residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+  const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
+  e.cov_ok = mc.ok;
+  e.cov = params_.cov_scale * mc.cov;  // the model's spread times the calibration (VoParams::cov_scale)
   e.pairs.reserve(rr.inliers.size());
   for (int k : rr.inliers) e.pairs.emplace_back(matches[k].prev, matches[k].cur);
   e.ok = true;
@@ -464,6 +472,28 @@ void Odometry::refineAgain(const Reference& ref, const FrameFeatures& cur, const
   if (static_cast<int>(rr.inliers.size()) < params_.min_inliers) return;
   e->T_ref_cur = rr.T;
   e->residual_rms_m = residualRms(src, dst, rr.inliers, rr.T);
+  const MotionCovariance mc = motionCovariance(src, dst, cs, cd, rr.inliers, rr.T, ro.huber_sigma);
+  e->cov_ok = mc.ok;
+  e->cov = params_.cov_scale * mc.cov;
+}
+
+void Odometry::setCovariance(FrameResult* r, const Estimate* e) {
+  if (e) {
+    r->cov_valid = e->cov_ok;
+    r->cov_ref_cur = e->cov;
+    cov_last_ok_ = e->cov_ok;
+    cov_last_ = e->cov;
+    return;
+  }
+  // Carried by the constant-velocity prior (or held): the error of the extrapolation grows with
+  // the time since the last tracked frame, as from an unknown change of velocity of up to
+  // kCarriedSpeed and kCarriedRate (one frame interval at least).
+  const double dt_s = std::max(1.0 / 30.0, 1e-6 * static_cast<double>(r->utime - prev_utime_));
+  Eigen::Matrix<double, 6, 1> q;
+  q << Eigen::Vector3d::Constant(kCarriedSpeed * dt_s), Eigen::Vector3d::Constant(kCarriedRate * dt_s);
+  r->cov_ref_cur = Eigen::Matrix<double, 6, 6>(q.array().square().matrix().asDiagonal());
+  if (cov_last_ok_) r->cov_ref_cur += cov_last_;
+  r->cov_valid = true;
 }
 
 FrameFeatures Odometry::trackFlow(Reference& kf, const FrameFeatures& cur, const Eigen::Isometry3d* T_kf_cur_pred,
@@ -1081,6 +1111,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
     // failures keep coming: then this frame becomes the keyframe at the carried pose.
     r.T_world_cur = T_world_pred;
     r.T_ref_cur = kf_->T_world.inverse() * T_world_pred;
+    setCovariance(&r, nullptr);
     if (++failed_streak_ > p.max_failed_streak && cur.has_detection && cur.size() >= p.min_inliers) {
       const bool synced = cur_synced;
       adoptKeyframeNow(makeReference(std::move(cur), T_world_pred, cov_cur, std::move(cur_pyramid)), &r, nullptr);
@@ -1140,6 +1171,9 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
       r.T_ref_cur = d.icp.T_ref_cur;
       r.T_world_cur = d.T_world;
       r.residual_rms_m = d.icp.rms_m;
+      // Not yet calibrated for ICP (its pairs are neighbouring pixels, far from independent):
+      // the prior's conservative covariance, growing with the time since the last feature frame.
+      setCovariance(&r, nullptr);
       // A frame with enough keypoints of its own becomes the keyframe at its depth-only pose:
       // the frames after it are tracked from this view.
       const bool forward = r.utime > prev_utime_;
@@ -1180,6 +1214,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
         r.T_ref_cur = T_kf_cur;
         r.T_world_cur = T_world_cur;
         r.n_loop2 = e.inliers;
+        setCovariance(&r, nullptr);  // as for depth ICP: the prior's, conservative
         if (r.utime > prev_utime_) {
           velocity_ = T_world_prev_.inverse() * r.T_world_cur;
           velocity_dt_us_ = r.utime - prev_utime_;
@@ -1227,6 +1262,7 @@ FrameResult Odometry::trackKeyframe(FrameFeatures cur, FrameResult r, const Fram
   r.ref_seq = used->f.seq;
   r.T_ref_cur = e.T_ref_cur;
   r.T_world_cur = used->T_world * e.T_ref_cur;
+  setCovariance(&r, &e);
   r.residual_rms_m = e.residual_rms_m;
   r.n_loop2 = e.inliers;
   // Optical flow from an old keyframe follows its patches through the perspective change; a

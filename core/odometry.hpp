@@ -105,6 +105,18 @@ struct FrameResult {
   unsigned weak_axes = 0;   ///< bit i: axis i (tx ty tz rx ry rz, reference camera frame) mostly among them
   Eigen::Isometry3d T_ref_cur = Eigen::Isometry3d::Identity();    ///< maps current-frame points into the reference frame
   Eigen::Isometry3d T_world_cur = Eigen::Isometry3d::Identity();  ///< camera-to-world pose
+  /// Keyframe method: covariance of T_ref_cur (camera frame), left perturbation ordered
+  /// [translation (m); rotation (rad)]: T_true = D(delta) T_ref_cur, D = rotation exp([phi]x) then
+  /// translation rho, delta = [rho; phi] (core/robust_motion.hpp, MotionCovariance). A tracked
+  /// frame: the refinement's normal equations over its final inliers (weak directions inflated).
+  /// A frame carried by the motion prior: the last tracked frame's covariance plus a process noise
+  /// growing with the time since it. cov_valid is false for the first frame, a bad frame and the
+  /// paper method.
+  bool cov_valid = false;
+  /// Host wall clock (microseconds since the Unix epoch) when the runtime received the frame
+  /// from its source; 0 when not set (the odometry never sets or uses it).
+  int64_t host_utime = 0;
+  Eigen::Matrix<double, 6, 6> cov_ref_cur = Eigen::Matrix<double, 6, 6>::Zero();
   StageTimesMs times;
 
   /// Survivors of both RANSAC loops: the on-line tuner's trigger counts these.
@@ -224,7 +236,11 @@ class Odometry {
     double residual_rms_m = 0;
     double match_ms = 0, msac_ms = 0, refine_ms = 0;
     std::vector<std::pair<int, int>> pairs;  ///< (reference, current) keypoint indices of the refined inliers
+    bool cov_ok = false;
+    Eigen::Matrix<double, 6, 6> cov = Eigen::Matrix<double, 6, 6>::Zero();  ///< of T_ref_cur (FrameResult::cov_ref_cur)
   };
+  /// Fills r's covariance: from `e` when tracked, else (null) the carried pose's (see FrameResult).
+  void setCovariance(FrameResult* r, const Estimate* e);
   Estimate estimate(const Reference& ref, const FrameFeatures& cur, const std::vector<Eigen::Matrix3d>& cov_cur,
                     const Eigen::Isometry3d* prior, std::mt19937_64& rng) const;
   /// MSAC and refinement on given (reference, current) pairs.
@@ -315,6 +331,8 @@ class Odometry {
     mutable std::shared_ptr<const DepthPyramid> pyramid;  ///< built on first use
   };
   std::optional<DepthRef> depth_ref_;
+  bool cov_last_ok_ = false;  ///< cov_last_ holds the last tracked frame's covariance
+  Eigen::Matrix<double, 6, 6> cov_last_ = Eigen::Matrix<double, 6, 6>::Zero();
 };
 
 /// Seed for the draws of frame `seq`: splitmix64 of (seed, seq).

@@ -1,4 +1,5 @@
 #include "lcm/bus.hpp"
+#include "core/robust_motion.hpp"
 #include "lcm/wire_check.hpp"
 
 #include "rgbdvo/version.hpp"
@@ -12,6 +13,7 @@
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <condition_variable>
 #include <atomic>
@@ -262,6 +264,7 @@ struct LcmPublisher::Impl {
   int64_t prev_utime = 0;
   Eigen::Isometry3d prev_T_local_body = Eigen::Isometry3d::Identity();
   Eigen::Isometry3d T_body_cam = opticalToBody();
+  bool host_utime = false;  // stamp with FrameResult::host_utime (setHostUtime)
   std::thread thread;
 
   bool push(Item&& it, size_t n_messages) {
@@ -379,6 +382,7 @@ LcmPublisher::~LcmPublisher() {
 
 const LcmChannels& LcmPublisher::channels() const { return impl_->channels; }
 void LcmPublisher::setBodyFrame(const Eigen::Isometry3d& T_body_camera) { impl_->T_body_cam = T_body_camera; }
+void LcmPublisher::setHostUtime(bool host) { impl_->host_utime = host; }
 const Eigen::Isometry3d& LcmPublisher::bodyFrame() const { return impl_->T_body_cam; }
 const std::shared_ptr<LcmBus>& LcmPublisher::bus() const { return impl_->bus; }
 
@@ -395,17 +399,22 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   Impl::Item it;
   it.is_frame = true;
 
-  // bot_core.pose_t: the body in the local frame; vel in the local frame, rotation_rate in the
-  // body frame (both by finite difference against the previous published pose).
+  // bot_core.pose_t (libbot2's bot_core/pose_t.lcm): the body in the local frame; vel and
+  // rotation_rate both expressed in the local frame, by finite difference against the previous
+  // published pose. rotation_rate is the rotation vector of R_cur R_prev^T (the rotation in
+  // local axes), not of R_prev^T R_cur (the same rotation in the previous body axes).
   rgbdvo::pose_t& p = it.pose;
   const Eigen::Isometry3d T = bodyPose(m.T_body_cam, r.T_world_cur);
-  p.utime = r.utime;
+  // The rates are differences over the capture clock (r.utime) either way: the host's receipt
+  // time carries the transport's jitter.
+  const int64_t stamp = m.host_utime && r.host_utime != 0 ? r.host_utime : r.utime;
+  p.utime = stamp;
   for (int i = 0; i < 3; ++i) p.pos[i] = T.translation()[i];
   quatWxyz(T.rotation(), p.orientation);
   const double dt_s = m.have_prev ? 1e-6 * static_cast<double>(r.utime - m.prev_utime) : 0.0;
   if (dt_s > 0) {
     const Eigen::Vector3d v = (T.translation() - m.prev_T_local_body.translation()) / dt_s;
-    const Eigen::AngleAxisd aa(m.prev_T_local_body.rotation().transpose() * T.rotation());
+    const Eigen::AngleAxisd aa(T.rotation() * m.prev_T_local_body.rotation().transpose());
     const Eigen::Vector3d w = aa.axis() * aa.angle() / dt_s;
     for (int i = 0; i < 3; ++i) {
       p.vel[i] = v[i];
@@ -417,7 +426,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   m.prev_T_local_body = T;
 
   rgbdvo::odometry_t& o = it.odom;
-  o.utime = r.utime;
+  o.utime = stamp;
   o.seq = static_cast<int64_t>(r.seq);
   o.ref_seq = static_cast<int64_t>(r.ref_seq);
   o.status = static_cast<int8_t>(r.status);
@@ -446,6 +455,9 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
   o.dropped_frames = static_cast<int64_t>(dropped_frames);
   o.skipped_frames = static_cast<int64_t>(skipped_frames);
   o.params_version = r.params_version;
+  o.covariance_valid = r.cov_valid;
+  const Eigen::Matrix<double, 6, 6> cov = r.cov_valid ? conjugateCovariance(r.cov_ref_cur, m.T_body_cam) : Eigen::Matrix<double, 6, 6>::Zero();
+  for (int i = 0; i < 36; ++i) o.covariance[i] = cov(i / 6, i % 6);
   return m.push(std::move(it), 2);
 }
 
@@ -490,7 +502,7 @@ bool LcmPublisher::publishInfo(const std::string& source, const std::string& par
   for (int i = 0; i < 3; ++i) m.body_camera_translation[i] = T.translation()[i];
   quatWxyz(T.rotation(), m.body_camera_orientation);
   m.frames = "pose_t: body (x forward, y left, z up) in the local frame (the body frame at the first frame), "
-             "vel in the local frame, rotation_rate in the body frame; odometry_t: the body's relative motion; "
+             "vel and rotation_rate in the local frame (as bot_core); odometry_t: the body's relative motion; "
              "T_local_body = T_body_camera * T_world_cam * T_body_camera^-1";
   return impl_->push(std::move(it), 1);
 }
@@ -577,6 +589,8 @@ struct LcmListener::Impl {
     st.skipped_frames = m.skipped_frames;
     st.params_version = m.params_version;
     st.t_total_ms = m.t_total_ms;
+    st.covariance_valid = m.covariance_valid;
+    st.sigma_t_m = m.covariance_valid ? std::sqrt(std::max(0.0, (m.covariance[0] + m.covariance[7] + m.covariance[14]) / 3)) : 0.0;
     if (keep_history) {
       seqs.push_back(m.seq);
       odo_utimes.push_back(m.utime);

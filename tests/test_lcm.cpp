@@ -2,11 +2,15 @@
 // subscriber, the non-blocking publisher queue, log files, and clear errors for bad URLs.
 #ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
+#include "config/config.hpp"
+#include "core/robust_motion.hpp"
 #include "lcm/bus.hpp"
+#include "lcm/wire_check.hpp"
 #include "test_support.hpp"
 #include "tools/app/runtime.hpp"
 #include "tools/app/sinks.hpp"
 
+#include "rgbdvo/info_t.hpp"
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"
 #include "rgbdvo/tuning_event_t.hpp"
@@ -17,6 +21,8 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
+#include <sstream>
 #include <thread>
 
 using namespace rgbdvo;
@@ -182,6 +188,118 @@ TEST_CASE("Published messages carry the frame result's fields, quaternions w-fir
   CHECK(got_p[0].vel[0] == 0);                     // first message: no difference yet
 }
 
+TEST_CASE("odometry_t carries the frame's covariance in the body frame, and an odometry_t from before the covariance fields still decodes") {
+  auto bus = LcmBus::open("memq://");
+  std::vector<rgbdvo::odometry_t> got;
+  struct H {
+    std::vector<rgbdvo::odometry_t>* o;
+    void odo(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::odometry_t* m) { o->push_back(*m); }
+  } h{&got};
+  bus->lcm().subscribe("RGBDVO_ODOMETRY", &H::odo, &h);
+  Eigen::Matrix<double, 6, 6> C;
+  for (int i = 0; i < 6; ++i)
+    for (int j = 0; j < 6; ++j) C(i, j) = (i == j ? 1e-4 * (i + 1) : 1e-6 * (i + j));
+  Eigen::Isometry3d T_body_cam = Eigen::Isometry3d::Identity();
+  T_body_cam.linear() << 0, 0, 1, -1, 0, 0, 0, -1, 0;  // camera z forward = body x
+  T_body_cam.translation() = Eigen::Vector3d(0.1, 0, 0.3);
+  {
+    LcmPublisher pub(bus, LcmChannels{});
+    pub.setBodyFrame(T_body_cam);
+    FrameResult r;
+    r.seq = 1;
+    r.utime = 1000;
+    r.status = VoStatus::kSuccess;
+    r.cov_valid = true;
+    r.cov_ref_cur = C;
+    REQUIRE(pub.publishFrame(r, 0, 0));
+    FrameResult first;
+    first.seq = 2;
+    first.utime = 2000;
+    first.status = VoStatus::kFirstFrame;
+    REQUIRE(pub.publishFrame(first, 0, 0));
+    REQUIRE(pub.flush(2));
+  }
+  for (int i = 0; i < 4; ++i) bus->lcm().handleTimeout(200);
+  REQUIRE(got.size() == 2);
+  CHECK(got[0].covariance_valid);
+  const Eigen::Matrix<double, 6, 6> expect = conjugateCovariance(C, T_body_cam);
+  for (int i = 0; i < 36; ++i) CHECK(got[0].covariance[i] == Approx(expect(i / 6, i % 6)).margin(1e-15));
+  // Independently of the conjugation: the rotation block is only re-axed (the lever arm moves
+  // translation only), so the variance about body x (forward) is the camera's about z, about
+  // body y (left) the camera's about -x.
+  CHECK(got[0].covariance[3 * 6 + 3] == Approx(C(5, 5)));
+  CHECK(got[0].covariance[4 * 6 + 4] == Approx(C(3, 3)));
+  CHECK(got[0].covariance[3 * 6 + 4] == Approx(-C(5, 3)));
+  CHECK_FALSE(got[1].covariance_valid);
+  for (double v : got[1].covariance) CHECK(v == 0);
+
+  // The bytes of the older type: the same fields up to params_version, its own fingerprint.
+  rgbdvo::odometry_t m{};
+  m.utime = 42;
+  m.seq = 9;
+  m.params_version = 5;
+  m.translation[1] = 0.25;
+  m.covariance_valid = true;
+  std::vector<uint8_t> bytes(static_cast<size_t>(m.getEncodedSize()));
+  REQUIRE(m.encode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
+  bytes.resize(bytes.size() - 1 - 36 * 8);
+  const uint64_t before = 0x1b505cace1f67883ULL;
+  for (int i = 0; i < 8; ++i) bytes[i] = static_cast<uint8_t>(before >> (8 * (7 - i)));
+  CHECK_FALSE(lcmwire::checkWire<rgbdvo::odometry_t>(bytes.data(), bytes.size()).ok);
+  rgbdvo::odometry_t back{};
+  back.covariance_valid = true;
+  const lcmwire::WireCheck c = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
+  INFO(c.why);
+  REQUIRE(c.ok);
+  CHECK(c.size == bytes.size());
+  CHECK(back.utime == 42);
+  CHECK(back.seq == 9);
+  CHECK(back.params_version == 5);
+  CHECK(back.translation[1] == 0.25);
+  CHECK_FALSE(back.covariance_valid);
+  // A truncated old message is refused, saying so.
+  bytes.resize(100);
+  const lcmwire::WireCheck bad = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
+  CHECK_FALSE(bad.ok);
+  CHECK_THAT(bad.why, Catch::Contains("before the covariance"));
+}
+
+TEST_CASE("With setHostUtime, pose_t and odometry_t carry the host's receipt time, the rates stay on the capture clock") {
+  auto bus = LcmBus::open("memq://");
+  std::vector<rgbdvo::pose_t> poses;
+  std::vector<rgbdvo::odometry_t> odos;
+  struct H {
+    std::vector<rgbdvo::pose_t>* p;
+    std::vector<rgbdvo::odometry_t>* o;
+    void pose(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::pose_t* m) { p->push_back(*m); }
+    void odo(const lcm::ReceiveBuffer*, const std::string&, const rgbdvo::odometry_t* m) { o->push_back(*m); }
+  } h{&poses, &odos};
+  bus->lcm().subscribe("RGBDVO_POSE", &H::pose, &h);
+  bus->lcm().subscribe("RGBDVO_ODOMETRY", &H::odo, &h);
+  {
+    LcmPublisher pub(bus, LcmChannels{});
+    pub.setBodyFrame(Eigen::Isometry3d::Identity());
+    pub.setHostUtime(true);
+    for (int k = 0; k < 3; ++k) {
+      FrameResult r;
+      r.seq = static_cast<uint64_t>(k);
+      r.utime = 100000 * k;                                   // device clock, 10 Hz from 0
+      r.host_utime = k < 2 ? 1'700'000'000'000'000 + 130000 * k : 0;  // receipt, jittered; the last unset
+      r.T_world_cur = Eigen::Translation3d(0.1 * k, 0, 0) * Eigen::Isometry3d::Identity();
+      REQUIRE(pub.publishFrame(r, 0, 0));
+    }
+    REQUIRE(pub.flush(2));
+  }
+  for (int i = 0; i < 6 && odos.size() < 3; ++i) bus->lcm().handleTimeout(200);
+  REQUIRE(poses.size() == 3);
+  REQUIRE(odos.size() == 3);
+  CHECK(poses[0].utime == 1'700'000'000'000'000);
+  CHECK(poses[1].utime == 1'700'000'000'130'000);
+  CHECK(odos[1].utime == poses[1].utime);
+  CHECK(poses[2].utime == 200000);             // no receipt time: the capture time
+  CHECK(poses[1].vel[0] == Approx(1.0));       // 0.1 m in the capture clock's 0.1 s, not the receipt's 0.13 s
+}
+
 TEST_CASE("A tuning event round-trips every field, extras included") {
   auto bus = LcmBus::open("memq://");
   rgbdvo::tuning_event_t got{};
@@ -338,6 +456,37 @@ TEST_CASE("A file:// log written by the publisher decodes frame by frame") {
   CHECK(c.rc == 0);
   CHECK(c.out.find("pose=25 odometry=25 ") != std::string::npos);
   CHECK(c.out.find("first_seq=0 last_seq=24 gaps=0 missing=0") != std::string::npos);
+}
+
+TEST_CASE("rgbdvo run's info_t names the method and every knob that ran, the paper's theta first") {
+  const auto dir = tempDir("lcm_info");
+  const std::string log = (dir / "run.lcmlog").string();
+  for (const std::string set : {"op2", "keyframe"}) {
+    CAPTURE(set);
+    const Cmd c = shell(binPath("rgbdvo") + " run --quiet --source synth:textured --frames 3 --params " + set + " --trajectory " +
+                        (dir / "t.txt").string() + " --lcm 'file://" + log + "?mode=w'");
+    INFO(c.out);
+    REQUIRE(c.rc == 0);
+    lcm::LogFile f(log, "r");
+    REQUIRE(f.good());
+    std::string params;
+    while (const lcm::LogEvent* ev = f.readNextEvent())
+      if (ev->channel == "RGBDVO_INFO") {
+        rgbdvo::info_t m;
+        REQUIRE(m.decode(ev->data, 0, ev->datalen) == ev->datalen);
+        params = m.params;
+        break;
+      }
+    INFO(params);
+    const VoParams p = resolveParams(set);
+    CHECK(params.rfind("d_e1_m=", 0) == 0);  // theta first, as before
+    CHECK_THAT(params, Catch::Contains(set == "op2" ? " method=paper " : " method=keyframe "));
+    // Every row of the table appears once, as name=value.
+    for (const ParamSpec& s : paramTable()) CHECK_THAT(params, Catch::Contains(std::string(s.name) + "="));
+    std::ostringstream tau;
+    tau << "tau_a=" << std::setprecision(10) << p.tau_a << " ";
+    CHECK_THAT(params, Catch::Contains(tau.str()));
+  }
 }
 
 TEST_CASE("Malformed or unreachable LCM URLs fail at open with a message saying what is wrong") {

@@ -23,6 +23,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <iomanip>
 #include <iostream>
 #include <limits>
 #include <mutex>
@@ -55,7 +56,8 @@ and ATE/RPE when ground truth is known (--gt, or the source's own).
                        first, when the VO falls behind; without it replay processes every frame,
                        .oni recordings too: openni2:FILE.oni plays at ?speed=0 unless given)
   --queue N            frames buffered between capture and VO (default 4)
-  --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3) or YAML file
+  --camera P|FILE      camera preset (ros_default, tum_fr1, tum_fr2, tum_fr3, kinect_v1,
+                       xtion, astra, d435, d455, azure_kinect) or YAML file
   --seed S             RANSAC seed (and synthetic sources' seed)
   --frames N           stop after N frames
   --gt GT.txt          ground truth (TUM format) for ATE/RPE
@@ -271,6 +273,7 @@ static int runCommand(const std::vector<std::string>& argv) {
     publisher->setBodyFrame(cfg.T_body_camera);
     // Losing the network is loud: the first failure and each recovery are logged at once.
     publisher->onStateChange([](const std::string& m) { log::warning(m); });
+    publisher->setHostUtime(cfg.lcm_host_utime);
   }
 #else
   if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
@@ -325,9 +328,16 @@ static int runCommand(const std::vector<std::string>& argv) {
   if (params_sink) rt.addSink(params_sink);
 #ifdef RGBDVO_HAVE_LCM
   if (publisher) {
-    std::string theta;
-    for (const auto& n : thetaNames()) theta += (theta.empty() ? "" : " ") + n + "=" + std::to_string(getParam(params, *findParam(n)));
-    publisher->publishInfo(rt.source().describe(), theta);
+    // Every knob that runs: the paper's theta first (what older readers take), then the method by
+    // name and the rest of the table in its order.
+    std::string knobs;
+    for (const ParamSpec& s : paramTable()) {
+      std::ostringstream v;
+      if (std::string(s.name) == "method") v << (params.vo_method() == VoMethod::kKeyframe ? "keyframe" : "paper");
+      else v << std::setprecision(10) << getParam(params, s);
+      knobs += (knobs.empty() ? "" : " ") + std::string(s.name) + "=" + v.str();
+    }
+    publisher->publishInfo(rt.source().describe(), knobs);
     rt.addSink(std::make_shared<LcmSink>(publisher));
   }
 #endif
