@@ -6,7 +6,9 @@
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <csignal>
 #include <sys/wait.h>
+#include <unistd.h>
 
 using namespace rgbdvo;
 
@@ -74,4 +76,58 @@ TEST_CASE("rgbdvo tune rejects bad usage with exit code 2 and a missing folder w
   CHECK(run(bin + " --sequence /x --out /tmp/x --threads 0") == 2);
   const auto out = test::tempDir("tune_cli_missing");
   CHECK(run(bin + " --sequence /nonexistent/tum --out " + out.string()) == 1);
+}
+
+TEST_CASE("rgbdvo tune locks its output folder: a second run refuses naming the holder, a dead holder's lock is taken over",
+          "[cli][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_desk_9f");
+  const auto out = test::tempDir("tune_cli_lock");
+  const auto o = out / "run";
+  const std::string args = " tune --params tau_a --sequence " + dir + " --report-seeds 0 --no-plot --quiet --threads 1 ";
+  // A search long enough to be caught running.
+  const pid_t holder = fork();
+  REQUIRE(holder >= 0);
+  if (holder == 0) {
+    const std::string cmd = "exec " + test::binPath("rgbdvo") + args + "--particles 40 --iterations 1000 --stall 0 --out " +
+                            o.string() + " > /dev/null 2>&1";
+    execl("/bin/sh", "sh", "-c", cmd.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // The holder writes its pid into OUT/.lock once it holds the lock.
+  std::string written;
+  for (int i = 0; i < 600 && written.empty(); ++i) {
+    std::ifstream in(o / ".lock");
+    std::getline(in, written);
+    if (written.empty()) usleep(50 * 1000);
+  }
+  REQUIRE(written == std::to_string(holder));
+  const auto log = out / "second.log";
+  const int rc = std::system((test::binPath("rgbdvo") + args + "--particles 4 --iterations 1 --out " + o.string() + " > " +
+                              log.string() + " 2>&1")
+                                 .c_str());
+  CHECK(WIFEXITED(rc));
+  CHECK(WEXITSTATUS(rc) == 2);
+  {
+    std::ifstream in(log);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    CHECK_THAT(ss.str(), Catch::Contains("pid " + std::to_string(holder)) && Catch::Contains("in use"));
+  }
+  CHECK(run(test::binPath("rgbdvo") + " tune --resume " + o.string()) == 2);
+  kill(holder, SIGKILL);
+  int status = 0;
+  waitpid(holder, &status, 0);
+  // The lock file still names the dead holder; the next run takes it over.
+  {
+    std::ifstream in(o / ".lock");
+    std::string pid;
+    std::getline(in, pid);
+    CHECK(pid == std::to_string(holder));
+  }
+  CHECK(run(test::binPath("rgbdvo") + args + "--particles 4 --iterations 1 --out " + o.string()) == 0);
+  CHECK(std::filesystem::exists(o / "best.yaml"));
+  std::ifstream in(o / ".lock");
+  std::string pid;
+  std::getline(in, pid);
+  CHECK(pid != std::to_string(holder));
 }

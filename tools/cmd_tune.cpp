@@ -25,8 +25,12 @@
 #include <iomanip>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <cerrno>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 using namespace rgbdvo;
@@ -82,7 +86,8 @@ Search:
 Writes OUT/evaluations.csv (every candidate: iteration, particle, theta, x, fitness, the per-sequence
 errors, seconds; the journal --resume continues from), OUT/iterations.csv, OUT/best.yaml (for
 `rgbdvo run --params OUT/best.yaml`), OUT/summary.txt, OUT/args.txt, OUT/objective.txt and
-OUT/best_fitness.png, OUT/particles.png (python3 + matplotlib).
+OUT/best_fitness.png, OUT/particles.png (python3 + matplotlib). OUT/.lock (flock, the holder's pid)
+keeps a second tune off the folder while one runs: it exits 2 naming that pid.
 )";
 
 const std::vector<std::string> kFlags{"no-cache", "no-plot", "quiet"};
@@ -210,6 +215,45 @@ void writeFileAtomic(const fs::path& p, const std::string& text) {
   }
   fs::rename(tmp, p);
 }
+
+
+// One `tune` per output folder: OUT/.lock held with flock(2) for the life of the process, with
+// the holder's pid written in it. The kernel releases the lock when the holder exits (however it
+// ends), so a lock file left by a dead process is simply taken over. Exit 2 when held.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& dir) {
+    const fs::path p = dir / ".lock";
+    fd_ = ::open(p.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("tuning folder lock " + p.string() + ": cannot open: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      char buf[32] = {0};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      fd_ = -1;
+      if (err != EWOULDBLOCK)
+        throw std::runtime_error("tuning folder lock " + p.string() + ": flock failed: " + std::strerror(err));
+      std::string pid = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "";
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      throw cli::UsageError("--out " + dir.string() + ": the folder is in use by another rgbdvo tune (pid " +
+                            (pid.empty() ? std::string("unknown") : pid) + ", lock " + p.string() +
+                            "); wait for it to end or choose another --out");
+    }
+    const std::string me = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+      // The lock itself holds; only the pid shown to a second run is missing.
+    }
+  }
+  ~FolderLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
 
 // Message for SIGTERM / SIGINT on the process that owns the output: where the journal is.
 char g_signal_msg[1024];
@@ -413,6 +457,21 @@ int tuneCommand(const std::vector<std::string>& argv) {
   };
 
   const bool root = rank == 0;
+  // The output folder is locked before any work (a second run on it refuses at once).
+  std::optional<FolderLock> folder_lock;
+  if (root) {
+    try {
+      fs::create_directories(s.out);
+      folder_lock.emplace(s.out);
+    } catch (const cli::UsageError& e) {
+      if (!job) throw;
+      std::cerr << who << ": " << e.what() << "\n";
+      job->abort(2);
+    } catch (const std::exception& e) {
+      if (!job) throw;
+      return fail(e.what());
+    }
+  }
   // A box the cache cannot serve (a dimension that changes detection) needs the images for full
   // re-runs of every candidate.
   bool keep_images = !s.oo.use_cache;
@@ -479,7 +538,6 @@ int tuneCommand(const std::vector<std::string>& argv) {
     ScoreBackend& inner = dist ? static_cast<ScoreBackend&>(*dist) : static_cast<ScoreBackend&>(local);
     HookedBackend backend(inner, die_at);
 
-    fs::create_directories(s.out);
     const fs::path journal = s.out / "evaluations.csv", journal_prev = s.out / "evaluations.resume.csv";
     std::snprintf(g_signal_msg, sizeof g_signal_msg,
                   "\nrgbdvo tune: stopped by a signal%s; the evaluations of the completed iterations are in %s; "
