@@ -6,6 +6,7 @@
 #include "drivers/synth_source.hpp"
 #include "tools/app/cli.hpp"
 #include "tuner/dataset.hpp"
+#include "tuner/frame_model.hpp"
 #include "tuner/journal.hpp"
 #include "tuner/objective.hpp"
 #include "tuner/shard.hpp"
@@ -75,6 +76,11 @@ Search:
   --budget-s T             time budget in seconds (default none)
   --tau-lo X, --tau-hi X   tau_A search box (default 1e-4, 1e-2)
   --camera P|FILE          camera preset or YAML file for every sequence (default: the folder's)
+  --frame-budget-ms MS     the robot-side frame time a set may take (default: each sequence's frame
+                           interval, 33.3 ms at 30 Hz); modelled from operation counts, see tuner/frame_model.hpp.
+                           On by default for the keyframe method; the paper's method only when given
+  --budget-mode M          infeasible (default: a set over the budget cannot win) | penalty (its error is
+                           multiplied by 1 + 4 x (frame time / budget - 1))
   --report-seeds N         VO seeds for the report of winner vs base/manual/op1/op2 (default 8, 0 = skip)
   --no-cache               full re-run per candidate (slow; for checking the cache)
   --no-plot                do not run tools/plot_tuning.py
@@ -94,7 +100,7 @@ const std::vector<std::string> kFlags{"no-cache", "no-plot", "quiet"};
 const std::vector<std::string> kOptions{"method", "objective", "rpe-frames", "params", "base", "threads", "seed", "seeds",
                                         "particles", "iterations", "stall", "target", "max-evals", "budget-s", "tau-lo",
                                         "tau-hi", "camera", "report-seeds", "out", "dataset", "frames", "aggregate",
-                                        "resume"};
+                                        "resume", "frame-budget-ms", "budget-mode"};
 const std::vector<std::string> kRepeatable{"sequence", "holdout"};
 // What --resume may change: nothing the fitness of a candidate depends on.
 const std::set<std::string> kResumable{"threads", "iterations", "stall", "target", "max-evals", "budget-s",
@@ -306,6 +312,7 @@ struct Setup {
   SourceOptions so;
   bool quiet = false, resume = false, plot = true;
   CommonOptions common;
+  bool budget_given = false;
   VoParams base;
   std::shared_ptr<SearchSpace> space;
   std::vector<std::string> argv;  // as run (after --resume expansion)
@@ -394,6 +401,16 @@ Setup parse(const std::vector<std::string>& argv_in) {
     throw cli::UsageError(std::string("--params: ") + e.what());
   }
   s.oo.use_cache = !a.flag("no-cache");
+  s.budget_given = a.has("frame-budget-ms");
+  s.oo.budget.budget_ms = a.getDouble("frame-budget-ms", 0);
+  if (s.budget_given && !(s.oo.budget.budget_ms > 0 && std::isfinite(s.oo.budget.budget_ms)))
+    throw cli::UsageError("--frame-budget-ms = " + a.get("frame-budget-ms") + ": expected a number of milliseconds > 0");
+  try {
+    s.oo.budget.mode = parseBudgetMode(a.get("budget-mode", "infeasible"));
+  } catch (const std::invalid_argument& e) {
+    throw cli::UsageError(std::string("--budget-mode: ") + e.what());
+  }
+  s.oo.budget.enabled = s.base.vo_method() == VoMethod::kKeyframe || s.budget_given;
   s.oo.vo_seeds.clear();
   for (int k = 1; k <= s.n_seeds; ++k) s.oo.vo_seeds.push_back(static_cast<uint64_t>(k));
   if (a.has("camera")) {
@@ -416,6 +433,9 @@ std::string fingerprint(const Setup& s, const VoParams& base, const SearchSpace&
   std::ostringstream os;
   os << "objective " << toString(s.oo.metric) << " rpe_frames " << s.oo.rpe_delta_frames << " rpe_s "
      << exact(s.oo.rpe_delta_s) << " max_dt " << exact(s.oo.max_dt_s) << " cache " << s.oo.use_cache << "\n";
+  // The frame costs the budget is applied with are in frame_costs.txt (measured once, reused on resume).
+  if (s.oo.budget.enabled)
+    os << "frame_budget_ms " << exact(s.oo.budget.budget_ms) << " mode " << toString(s.oo.budget.mode) << "\n";
   os << "aggregate " << toString(s.agg) << "\nvo_seeds";
   for (auto v : s.oo.vo_seeds) os << " " << v;
   os << "\nbox " << s.strategy;
@@ -474,8 +494,11 @@ int tuneCommand(const std::vector<std::string>& argv) {
   }
   // A box the cache cannot serve (a dimension that changes detection) needs the images for full
   // re-runs of every candidate.
-  bool keep_images = !s.oo.use_cache;
-  for (int d = 0; d < space.dims(); ++d)
+  // The keyframe method replays every candidate from the frames in memory (bit-identical to a
+  // plain run): no floor detection, images kept. The paper's method uses the feature cache.
+  const bool replay = base.vo_method() == VoMethod::kKeyframe;
+  bool keep_images = !s.oo.use_cache || replay || s.budget_given;
+  for (int d = 0; d < space.dims() && !replay; ++d)
     for (double x : {0.0, 1.0}) {
       VoParams p = base;
       setParam(p, *space.dimensions()[d].spec, space.toValue(d, x));
@@ -503,14 +526,18 @@ int tuneCommand(const std::vector<std::string>& argv) {
   try {
     for (size_t i = 0; i < s.entries.size(); ++i) {
       if (owner[i] != rank) continue;
-      const LoadedSequence ls = loadEntry(s.entries[i], s.so, base, s.tau_lo, &pool, keep_images);
+      const LoadedSequence ls = loadEntry(s.entries[i], s.so, base, s.tau_lo, &pool, keep_images, !replay);
       if (ls.cache->sequence().gt.empty()) throw std::runtime_error("sequence " + s.entries[i].spec + ": no groundtruth.txt");
       const auto st = ls.cache->stats();
       std::ostringstream os;
-      os << who << ": " << entryName(s.entries[i]) << (s.entries[i].holdout ? " (holdout)" : "") << ": "
-         << ls.cache->frames() << " frames, " << st.keypoints_total << " keypoints at tau_A " << s.tau_lo
-         << "; load + detection " << fmt(ls.build_s, 3) << " s, tables " << fmt(ls.tables_s, 3) << " s, "
-         << fmt(st.bytes / 1e6, 3) << " MB\n";
+      os << who << ": " << entryName(s.entries[i]) << (s.entries[i].holdout ? " (holdout)" : "") << ": ";
+      if (replay)
+        os << ls.cache->frames() << " frames in memory (every candidate is a plain run replayed from them); load "
+           << fmt(ls.build_s, 3) << " s\n";
+      else
+        os << ls.cache->frames() << " frames, " << st.keypoints_total << " keypoints at tau_A " << s.tau_lo
+           << "; load + detection " << fmt(ls.build_s, 3) << " s, tables " << fmt(ls.tables_s, 3) << " s, "
+           << fmt(st.bytes / 1e6, 3) << " MB\n";
       info += os.str();
       caches[static_cast<int>(i)] = ls.cache;
     }
@@ -522,7 +549,38 @@ int tuneCommand(const std::vector<std::string>& argv) {
   if (root && !quiet)
     for (const auto& t : infos) std::cerr << t;
 
-  LocalScorer local(caches, ParamResolver(space, base), s.oo, &pool);
+  // The frame-time model's costs: measured once (on this process's first sequence) and kept in
+  // OUT/frame_costs.txt, which --resume reads back so that a resumed search scores as the first.
+  ObjectiveOptions oo = s.oo;
+  std::string costs_text;
+  if (oo.budget.enabled || replay) {
+    const fs::path cf = s.out / "frame_costs.txt";
+    try {
+      if (s.resume && fs::exists(cf)) {
+        std::ifstream in(cf);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        oo.budget.costs = parseFrameCosts(ss.str(), cf.string());
+      } else {
+        for (const auto& [i, c] : caches)
+          if (c->sequence().images && !s.entries[i].holdout) {
+            oo.budget.costs = measureFrameCosts(c->sequence(), base);
+            break;
+          }
+      }
+    } catch (const std::exception& e) {
+      if (!job) throw;
+      return fail(e.what());
+    }
+    costs_text = formatFrameCosts(oo.budget.costs);
+    if (root && !quiet && oo.budget.costs.valid())
+      std::cerr << who << ": frame-time model: optical flow " << fmt(oo.budget.costs.point_us, 3) << " us per keypoint, AKAZE "
+                << fmt(oo.budget.costs.detect_ms, 3) << " ms per detection, keyframe job +" << fmt(oo.budget.costs.anchor_ms, 3)
+                << " ms; budget "
+                << (oo.budget.budget_ms > 0 ? fmt(oo.budget.budget_ms, 4) + " ms" : std::string("the frame interval"))
+                << (oo.budget.enabled ? std::string(", ") + toString(oo.budget.mode) : std::string(" (not applied)")) << "\n";
+  }
+  LocalScorer local(caches, ParamResolver(space, base), oo, &pool);
   if (!root) {
     try {
       serveScores(*job, local, owner, [&](int k) { maybeDie(die_at, k); });
@@ -559,6 +617,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
       for (const auto& t : absolutePaths(s.argv)) args += t + "\n";
       writeFileAtomic(s.out / "args.txt", args);
       writeFileAtomic(s.out / "objective.txt", fp);
+      if (!costs_text.empty()) writeFileAtomic(s.out / "frame_costs.txt", costs_text);
       fs::remove(journal_prev);
     }
 
@@ -567,6 +626,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
     breq.sets = {{SetRef::kBase, {}}};
     breq.sequences = s.search;
     breq.seeds = s.oo.vo_seeds;
+    breq.raw = true;
     const ScoreTable btab = backend.score(breq);
     std::vector<double> baselines, weights;
     std::vector<std::string> part_names;

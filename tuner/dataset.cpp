@@ -141,7 +141,8 @@ std::vector<int> shardByCost(const std::vector<int>& cost, int ranks) {
 }
 
 LoadedSequence loadEntry(const DatasetEntry& e, const SourceOptions& so_in, const VoParams& detect, double tau_lo,
-                         ThreadPool* pool, bool keep_images) {
+                         ThreadPool* pool, bool keep_images, bool detect_floor) {
+  if (!detect_floor) keep_images = true;
   const auto t0 = std::chrono::steady_clock::now();
   auto seq = std::make_shared<Sequence>();
   std::unique_ptr<FrameSource> src;
@@ -186,7 +187,7 @@ LoadedSequence loadEntry(const DatasetEntry& e, const SourceOptions& so_in, cons
       placeholder.utime = item.frame.utime;
       placeholder.source_name = item.frame.source_name;
       feats.emplace_back();
-      if (bad.empty()) {
+      if (bad.empty() && detect_floor) {
         auto frame = std::make_shared<const Frame>(keep_images ? item.frame : std::move(item.frame));
         std::optional<FrameFeatures>* slot = &feats.back();
         const CameraIntrinsics cam = seq->cam;

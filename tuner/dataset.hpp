@@ -59,9 +59,11 @@ struct LoadedSequence {
 /// (AKAZE at tau_lo with `detect`'s other knobs) on `pool` while the next ones load. Without
 /// `keep_images` the images are dropped after detection (the Sequence keeps seq/utime only):
 /// the cache then serves every compatible() candidate, and a full re-run is impossible.
+/// Without `detect_floor` (the keyframe method, whose candidates are replays from the images)
+/// nothing is detected: the cache holds the frames only.
 /// Throws SourceError / std::runtime_error naming the entry.
 LoadedSequence loadEntry(const DatasetEntry& e, const SourceOptions& so, const VoParams& detect, double tau_lo,
-                         ThreadPool* pool, bool keep_images);
+                         ThreadPool* pool, bool keep_images, bool detect_floor = true);
 
 enum class Aggregate { kNorm, kMean, kMax, kNormMax };
 const char* toString(Aggregate a);

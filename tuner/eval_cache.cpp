@@ -2,6 +2,7 @@
 
 #include "drivers/tum_source.hpp"
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
@@ -181,6 +182,12 @@ bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::
   return sameDetection(detect, p, why, "the cache's");
 }
 
+bool SequenceCache::hasFeatures() const {
+  for (const auto& f : features_)
+    if (f) return true;
+  return false;
+}
+
 bool SequenceCache::compatible(const VoParams& p, std::string* why) const { return cacheServes(detect_, tau_lo_, p, why); }
 
 VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
@@ -205,6 +212,78 @@ VoRun SequenceCache::run(const VoParams& p, bool keep_frames) const {
 SequenceCache::Stats SequenceCache::stats() const {
   std::lock_guard<std::mutex> lk(mu_);
   return stats_;
+}
+
+VoRun replayRun(const Sequence& seq, const VoParams& p, bool keep_frames, ReplayCounts* counts_out, const ReplayOptions& opt) {
+  if (!seq.images)
+    throw std::invalid_argument("sequence " + seq.name + ": a replay needs the images, which were dropped after detection");
+  Odometry odo(seq.cam, p);
+  ReplayCounts counts;
+  counts.keyframe_method = p.vo_method() == VoMethod::kKeyframe;
+  int total = 0;
+  for (const auto& b : seq.bad_reason) total += b.empty();
+  VoRun out;
+  out.est.reserve(seq.frames.size());
+  // Per-frame modelled costs of both cores, for the worst window.
+  std::vector<double> frame_cost;
+  double window_sum_main = 0, window_sum_second = 0;
+  std::vector<std::pair<double, double>> ring;
+  for (const Frame& f : seq.frames) {
+    const ReplayCounts before = counts;
+    const uint64_t d0 = odo.detections();
+    FrameResult r = odo.process(f);
+    if (r.status != VoStatus::kBadFrame) {
+      ++counts.frames;
+      counts.inline_detections += static_cast<int>(odo.detections() - d0);
+      if (r.status != VoStatus::kFirstFrame) counts.flow_points += r.n_detected;
+    }
+    if (Odometry::KeyframeJob job = odo.keyframeJob()) {
+      const double t0 = threadCpuMs();
+      auto prepared = job();
+      if (opt.job_ms) opt.job_ms->push_back(threadCpuMs() - t0);
+      const uint64_t d1 = odo.detections();
+      odo.provideKeyframe(std::move(prepared));
+      counts.job_detections += static_cast<int>(odo.detections() - d1);
+    }
+    addPose(out, r);
+    if (keep_frames) out.frames.push_back(std::move(r));
+    if (!opt.costs || counts.frames == before.frames) continue;
+    ReplayCounts step;
+    step.keyframe_method = counts.keyframe_method;
+    step.frames = 1;
+    step.flow_points = counts.flow_points - before.flow_points;
+    step.inline_detections = counts.inline_detections - before.inline_detections;
+    step.job_detections = counts.job_detections - before.job_detections;
+    const FrameTime ft = modelFrameTime(step, *opt.costs);
+    ring.emplace_back(ft.main_ms, ft.second_ms);
+    window_sum_main += ft.main_ms;
+    window_sum_second += ft.second_ms;
+    if (static_cast<int>(ring.size()) > kFrameWindow) {
+      window_sum_main -= ring[ring.size() - 1 - kFrameWindow].first;
+      window_sum_second -= ring[ring.size() - 1 - kFrameWindow].second;
+    }
+    // A window is complete at kFrameWindow frames (or the whole run when it is shorter).
+    const int w = std::min<int>(kFrameWindow, total);
+    if (static_cast<int>(ring.size()) >= w) {
+      const double m = std::max(window_sum_main, window_sum_second) / w;
+      counts.peak_ms = std::max(counts.peak_ms, m);
+      if (opt.stop_above_ms > 0 && counts.peak_ms > opt.stop_above_ms) {
+        counts.stopped = true;
+        break;
+      }
+    }
+  }
+  if (counts_out) *counts_out = counts;
+  return out;
+}
+
+double frameIntervalMs(const Sequence& seq) {
+  std::vector<double> dt;
+  for (size_t i = 1; i < seq.frames.size(); ++i)
+    if (seq.frames[i].utime > seq.frames[i - 1].utime) dt.push_back(1e-3 * static_cast<double>(seq.frames[i].utime - seq.frames[i - 1].utime));
+  if (dt.empty()) return 0;
+  std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+  return dt[dt.size() / 2];
 }
 
 VoRun runFull(const Sequence& seq, const VoParams& p, bool keep_frames) {

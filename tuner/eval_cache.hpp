@@ -30,6 +30,7 @@
 #include "core/params.hpp"
 #include "core/trajectory.hpp"
 #include "drivers/frame_source.hpp"
+#include "tuner/frame_model.hpp"
 #include "tuner/thread_pool.hpp"
 
 #include <map>
@@ -84,6 +85,8 @@ class SequenceCache {
   int frames() const { return static_cast<int>(features_.size()); }
   /// Full feature set of frame i (detected at tau_lo), or nullptr for a bad frame.
   const FrameFeatures* features(int i) const { return features_[i] ? &*features_[i] : nullptr; }
+  /// False for a cache built without detection (every candidate is then a replay or a full run).
+  bool hasFeatures() const;
 
   /// True when `p` can be evaluated from this cache (see the header comment); else `why` says what differs.
   bool compatible(const VoParams& p, std::string* why = nullptr) const;
@@ -128,6 +131,26 @@ class SequenceCache {
 /// SequenceCache::compatible without a cache: can a cache detected with `detect` at `tau_lo`
 /// serve `p`? Else `why` says what differs.
 bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::string* why = nullptr);
+
+/// Options of replayRun.
+struct ReplayOptions {
+  /// With `costs`: stop as soon as the modelled frame time over the whole sequence is certain to
+  /// exceed `stop_above_ms` (> 0) whatever the remaining frames do (counts only grow).
+  const FrameCosts* costs = nullptr;
+  double stop_above_ms = 0;
+  std::vector<double>* job_ms = nullptr;  ///< wall time of each keyframe job, when given
+};
+
+/// A plain run of `p` over the frames in memory, as `rgbdvo run` makes it: Odometry::process per
+/// frame, each keyframe job (Odometry::keyframeJob) run right after the frame that made it and
+/// handed in with provideKeyframe (the runtime runs it on its second core; the trajectory is the
+/// same bit for bit either way). `counts` gets the operation counts of the frame-time model.
+/// Throws std::invalid_argument when the sequence's images were dropped.
+VoRun replayRun(const Sequence& seq, const VoParams& p, bool keep_frames = false, ReplayCounts* counts = nullptr,
+                const ReplayOptions& opt = {});
+
+/// Median interval between consecutive frames' capture times, milliseconds (0 when unknown).
+double frameIntervalMs(const Sequence& seq);
 
 /// The reference: a full VO run on the frames (Odometry::process, detection included).
 /// Throws std::invalid_argument when the sequence's images were dropped.

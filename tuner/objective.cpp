@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace rgbdvo {
@@ -36,18 +37,51 @@ RunScore scoreRun(const SequenceCache& cache, const VoParams& p, uint64_t seed, 
   const auto t0 = std::chrono::steady_clock::now();
   RunScore out;
   out.evaluated = true;
+  const Sequence& seq = cache.sequence();
+  const FrameCosts& costs = opt.budget.costs;
+  double budget_ms = 0;
+  if (opt.budget.enabled && costs.valid()) budget_ms = opt.budget.budget_ms > 0 ? opt.budget.budget_ms : frameIntervalMs(seq);
   try {
-    out.cached = opt.use_cache && cache.compatible(p);
     VoParams q = p;
     q.seed = seed;
-    const VoRun run = out.cached ? cache.run(q) : runFull(cache.sequence(), q);
+    const bool replay = opt.replay_keyframe && p.vo_method() == VoMethod::kKeyframe && seq.images;
+    out.cached = replay || (opt.use_cache && cache.hasFeatures() && cache.compatible(p));
+    ReplayCounts counts;
+    VoRun run;
+    if (replay) {
+      ReplayOptions ro;
+      if (costs.valid()) ro.costs = &costs;
+      if (budget_ms > 0 && opt.budget.mode == BudgetMode::kInfeasible) {
+        ro.stop_above_ms = budget_ms;
+      }
+      run = replayRun(seq, q, false, &counts, ro);
+    } else {
+      run = out.cached ? cache.run(q) : runFull(seq, q);
+      counts.keyframe_method = false;
+      counts.frames = static_cast<int>(run.est.size());
+    }
+    if (costs.valid()) out.frame_ms = replay ? counts.peak_ms : modelFrameTime(counts, costs).frame_ms();
     out.tracked = run.tracked;
     out.failed = run.failed;
-    out.value = scoreTrajectory(cache.sequence().gt, run.est, opt);
+    if (counts.stopped) {
+      std::ostringstream os;
+      os.precision(4);
+      os << "modelled frame time over the budget " << budget_ms << " ms (stopped at frame " << counts.frames << ")";
+      throw std::runtime_error(os.str());
+    }
+    out.value = scoreTrajectory(seq.gt, run.est, opt);
     if (!std::isfinite(out.value)) throw std::runtime_error("metric is not finite");
+    out.error_m = out.value;
+    if (budget_ms > 0 && out.frame_ms > budget_ms) {
+      std::ostringstream os;
+      os.precision(4);
+      os << "modelled frame time " << out.frame_ms << " ms over the budget " << budget_ms << " ms";
+      if (opt.budget.mode == BudgetMode::kInfeasible) throw std::runtime_error(os.str());
+      out.value *= 1.0 + opt.budget.penalty_weight * (out.frame_ms / budget_ms - 1.0);
+    }
   } catch (const std::exception& e) {
     out.value = kInf;
-    out.error = cache.sequence().name + " (VO seed " + std::to_string(seed) + "): " + e.what();
+    out.error = seq.name + " (VO seed " + std::to_string(seed) + "): " + e.what();
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -44,6 +44,11 @@ struct ObjectiveOptions {
   double max_dt_s = 0.02;         ///< ground-truth association tolerance, seconds
   std::vector<uint64_t> vo_seeds{1};  ///< common random numbers: the same for every candidate
   bool use_cache = true;          ///< false: every candidate is a full re-run (slow; for checking)
+  /// Keyframe method: a candidate is a plain run replayed from the frames in memory (replayRun,
+  /// bit-identical to `rgbdvo run` with its parameters) whenever the sequence kept its images.
+  bool replay_keyframe = true;
+  /// The frame budget (frame_model.hpp): infeasible or penalised above it.
+  FrameBudget budget;
 };
 
 /// Outcome of one VO run (one sequence, one VO seed).
@@ -52,7 +57,9 @@ struct RunScore {
   double seconds = 0;       ///< wall time of the run and its scoring
   int tracked = 0, failed = 0;
   bool evaluated = false;   ///< false: not run (deadline passed first, or not this process's sequence)
-  bool cached = false;      ///< from the cache (else a full re-run)
+  bool cached = false;      ///< from the cache or a replay from memory (else a full re-run)
+  double error_m = kInf;    ///< the metric itself (value before the frame budget's penalty)
+  double frame_ms = 0;      ///< modelled frame time (frame_model.hpp); 0 = not modelled
   std::string error;        ///< "NAME (VO seed S): why" when value is +inf
 };
 

@@ -132,6 +132,10 @@ ScoreTable LocalScorer::score(const ScoreRequest& r) {
       bad.emplace_back(e.what());
     }
   }
+  ObjectiveOptions raw_opt = opt_;
+  raw_opt.budget.mode = BudgetMode::kPenalty;
+  raw_opt.budget.penalty_weight = 0;
+  const ObjectiveOptions* opt = r.raw ? &raw_opt : &opt_;
   TaskGroup group(pool_);
   for (size_t set = 0; set < r.sets.size(); ++set)
     for (size_t q = 0; q < r.sequences.size(); ++q) {
@@ -143,14 +147,14 @@ ScoreTable LocalScorer::score(const ScoreRequest& r) {
         const VoParams* p = &params[set];
         const std::string* why = &bad[set];
         const uint64_t seed = r.seeds[s];
-        group.run([this, deadline, slot, p, why, cache, seed] {
+        group.run([opt, deadline, slot, p, why, cache, seed] {
           if (deadline && std::chrono::steady_clock::now() >= *deadline) return;  // skipped
           if (!why->empty()) {
             slot->evaluated = true;
             slot->error = cache->sequence().name + ": " + *why;
             return;
           }
-          *slot = scoreRun(*cache, *p, seed, opt_);
+          *slot = scoreRun(*cache, *p, seed, *opt);
         });
       }
     }
@@ -160,7 +164,7 @@ ScoreTable LocalScorer::score(const ScoreRequest& r) {
 
 std::string encodeRequest(const ScoreRequest& r) {
   Writer w;
-  w.pod<uint8_t>(r.stop ? 1 : 0);
+  w.pod<uint8_t>((r.stop ? 1 : 0) | (r.raw ? 2 : 0));
   w.pod<double>(r.seconds_left);
   w.pod<uint64_t>(r.sets.size());
   for (const auto& s : r.sets) {
@@ -178,7 +182,9 @@ std::string encodeRequest(const ScoreRequest& r) {
 ScoreRequest decodeRequest(const std::string& bytes) {
   Reader rd(bytes);
   ScoreRequest r;
-  r.stop = rd.pod<uint8_t>() != 0;
+  const uint8_t flags = rd.pod<uint8_t>();
+  r.stop = flags & 1;
+  r.raw = flags & 2;
   r.seconds_left = rd.pod<double>();
   r.sets.resize(rd.pod<uint64_t>());
   for (auto& s : r.sets) {
@@ -216,6 +222,8 @@ std::string encodeShare(const ScoreRequest& r, const ScoreTable& t, const std::v
     w.pod<double>(x.seconds);
     w.pod<int32_t>(x.tracked);
     w.pod<int32_t>(x.failed);
+    w.pod<double>(x.error_m);
+    w.pod<double>(x.frame_ms);
     w.pod<uint8_t>((x.evaluated ? 1 : 0) | (x.cached ? 2 : 0));
     w.str(x.error);
   });
@@ -230,6 +238,8 @@ void decodeShare(const std::string& bytes, const ScoreRequest& r, const std::vec
     x.seconds = rd.pod<double>();
     x.tracked = rd.pod<int32_t>();
     x.failed = rd.pod<int32_t>();
+    x.error_m = rd.pod<double>();
+    x.frame_ms = rd.pod<double>();
     const uint8_t f = rd.pod<uint8_t>();
     x.evaluated = f & 1;
     x.cached = f & 2;

@@ -53,6 +53,9 @@ struct ScoreRequest {
   std::vector<uint64_t> seeds;  ///< VO seeds (common random numbers)
   double seconds_left = -1;     ///< >= 0: runs not started within this many seconds are skipped
   bool stop = false;            ///< ends serveScores()
+  /// Score the error alone: no frame budget (the baselines and the report, which print the
+  /// frame time beside the error).
+  bool raw = false;
 
   size_t tasks() const { return sets.size() * sequences.size() * seeds.size(); }
   size_t index(size_t set, size_t seq, size_t seed) const { return (set * sequences.size() + seq) * seeds.size() + seed; }

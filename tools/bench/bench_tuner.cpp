@@ -28,6 +28,8 @@
 #endif
 
 #include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -264,6 +266,48 @@ int compare(const cli::Args& a) {
   return 0;
 }
 
+
+// Where a keyframe-method candidate spends its time: one full replay (Odometry::process on the
+// frames in memory) against the per-frame pieces it repeats: grey conversion, the optical-flow
+// pyramid and AKAZE at tau_A.
+int kfcost(const cli::Args& a) {
+  const int reps = static_cast<int>(a.getInt("reps", 3));
+  const std::string dir = dataDir(a) + "/tum_fr1_xyz";
+  cv::setNumThreads(1);
+  auto seq = std::make_shared<const Sequence>(loadTumSequence(dir));
+  const VoParams p = namedParams("keyframe");
+  std::vector<double> full, grey, pyr, akaze;
+  for (int r = 0; r < reps; ++r) {
+    const double c0 = threadCpuMs();
+    const VoRun run = runFull(*seq, p);
+    full.push_back(1e-3 * (threadCpuMs() - c0));
+    auto t0 = Clock::now();
+    double g = 0, y = 0, k = 0;
+    for (const Frame& f : seq->frames) {
+      if (f.rgb.empty()) continue;
+      t0 = Clock::now();
+      (void)run;
+      cv::Mat gr;
+      cv::cvtColor(f.rgb, gr, cv::COLOR_BGR2GRAY);
+      g += since(t0);
+      t0 = Clock::now();
+      std::vector<cv::Mat> pyramid;
+      cv::buildOpticalFlowPyramid(gr, pyramid, cv::Size(p.flow_window_px, p.flow_window_px), p.flow_levels);
+      y += since(t0);
+      t0 = Clock::now();
+      extractFeatures(f, seq->cam, p);
+      k += since(t0);
+    }
+    grey.push_back(g);
+    pyr.push_back(y);
+    akaze.push_back(k);
+  }
+  std::printf("bench_tuner kfcost: %s, %zu frames, keyframe set, one thread, median of %d\n", dir.c_str(), seq->frames.size(), reps);
+  std::printf("full replay %.3f s CPU; per frame (wall), summed over all frames: grey %.3f s, flow pyramid %.3f s, AKAZE at tau_a %.3f s\n",
+              median(full), median(grey), median(pyr), median(akaze));
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -280,6 +324,7 @@ int main(int argc, char** argv) {
     if (mode == "speedup") return speedup(a);
     if (mode == "ate") return ate(a);
     if (mode == "compare") return compare(a);
+    if (mode == "kfcost") return kfcost(a);
     std::cerr << "bench_tuner: unknown mode '" << mode << "' (speedup, ate, compare)\n";
     return 2;
   } catch (const cli::UsageError& e) {
