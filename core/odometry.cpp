@@ -130,7 +130,7 @@ VoParams Odometry::detectionParams() const {
 
 std::shared_ptr<const FrameFeatures> Odometry::detectFloor(const Frame& f) const {
   ++detections_;
-  return std::make_shared<const FrameFeatures>(extractFeatures(f, cam_, detectionParams()));
+  return std::make_shared<const FrameFeatures>(detector_ ? detector_(f, detectionParams()) : extractFeatures(f, cam_, detectionParams()));
 }
 
 FrameFeatures Odometry::selectForParams(const FrameFeatures& all) const {
@@ -637,7 +637,8 @@ std::shared_ptr<const Odometry::PreparedKeyframe> Odometry::prepareKeyframe(cons
     // keypoints a keyframe job describes and lifts.
     ++detections_;
     out->detected_with = keyframeDetectionParams();
-    out->all = std::make_shared<const FrameFeatures>(extractFeatures(pk.frame, cam_, out->detected_with));
+    out->all = std::make_shared<const FrameFeatures>(detector_ ? detector_(pk.frame, out->detected_with)
+                                                               : extractFeatures(pk.frame, cam_, out->detected_with));
     out->detected = true;
     f = *out->all;
     out->times.detect += out->all->detect_ms;
@@ -661,7 +662,9 @@ Odometry::KeyframeJob Odometry::keyframeJob() const {
   pk.pyramid.clear();
   pk.params_version = params_version_;
   // A worker with this odometry's camera and parameters and no state: the job touches nothing here.
-  auto worker = std::make_shared<const Odometry>(cam_, params_);
+  auto w = std::make_shared<Odometry>(cam_, params_);
+  w->detector_ = detector_;
+  std::shared_ptr<const Odometry> worker = std::move(w);
   return [worker, pk = std::move(pk)]() { return worker->prepareKeyframe(pk); };
 }
 

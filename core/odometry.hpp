@@ -112,6 +112,12 @@ class Odometry {
   const CameraIntrinsics& camera() const { return cam_; }
 
   void setMatcher(Matcher m) { matcher_ = std::move(m); }
+  /// Optional replacement for extractFeatures(frame, camera, params) wherever the odometry
+  /// detects (process() and keyframe jobs, which inherit it): the tuner's per-sequence detection
+  /// memo. Unset (the default): extractFeatures itself. It must be thread-safe when keyframe
+  /// jobs run on another thread.
+  using Detector = std::function<FrameFeatures(const Frame& f, const VoParams& p)>;
+  void setDetector(Detector d) { detector_ = std::move(d); }
   void setInitialPose(const Eigen::Isometry3d& T_world_cam) { T_world_ref_ = T_world_cam; }
 
   /// Features of the frame the next frame is matched against: the last good frame (paper) or
@@ -233,7 +239,7 @@ class Odometry {
   /// map_ with the keyframe (when it has keypoints) appended, oldest dropped beyond map_keyframes.
   MapRefs mapWithKeyframe() const;
   /// A deferred keyframe's adoption work: detection (unless pk.f has it), depth sync, covariances
-  /// and anchoring to pk.map. Uses only cam_, params_ and matcher_.
+  /// and anchoring to pk.map. Uses only cam_, params_, matcher_ and detector_.
   std::shared_ptr<const PreparedKeyframe> prepareKeyframe(const Pending& pk) const;
   /// Replaces the keyframe by `k`, anchored by T_tracked_anchored (when anchors > 0), and the map
   /// by `map`; the state downstream of k (last pose, previous pose, prediction) moves with the
@@ -252,6 +258,7 @@ class Odometry {
   VoParams params_;
   int params_version_ = 0;
   Matcher matcher_;
+  Detector detector_;
   std::optional<FrameFeatures> ref_;
   std::shared_ptr<const FrameFeatures> last_detection_;
   Eigen::Isometry3d T_world_ref_ = Eigen::Isometry3d::Identity();

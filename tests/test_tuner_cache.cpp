@@ -261,3 +261,88 @@ TEST_CASE("The keyframe method is served by the cache: non-consecutive (keyframe
   CHECK(cache.stats().lazy_tables >= 1);
   CHECK(cache.stats().tables > upfront);
 }
+
+TEST_CASE("Keyframe replays share AKAZE through the DetectionMemo: bit for bit at the memo's tau_a, ATE close above it, each frame detected once",
+          "[cache][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
+  cv::setNumThreads(1);
+  auto seq = loadPrefix(dir, 40);
+  const VoParams kf = namedParams("keyframe");
+  REQUIRE(kf.vo_method() == VoMethod::kKeyframe);
+  // A plain run and a replay without the memo agree bit for bit (replayRun is rgbdvo run).
+  const VoRun plain = runFull(*seq, kf);
+  const VoRun replay = replayRun(*seq, kf);
+  REQUIRE(plain.est.size() == replay.est.size());
+  for (size_t i = 0; i < plain.est.size(); ++i) CHECK(plain.est[i].T_world_cam.matrix() == replay.est[i].T_world_cam.matrix());
+  // The memo at the candidate's own tau_a: the same detections, the same trajectory.
+  const DetectionMemo same(seq, kf, kf.tau_a);
+  ReplayOptions ro;
+  ro.memo = &same;
+  const VoRun a = replayRun(*seq, kf, false, nullptr, ro);
+  REQUIRE(a.est.size() == plain.est.size());
+  for (size_t i = 0; i < a.est.size(); ++i) CHECK(a.est[i].T_world_cam.matrix() == plain.est[i].T_world_cam.matrix());
+  CHECK(same.served() > 0);
+  const int detected = same.detected();
+  CHECK(detected > 0);
+  CHECK(detected <= same.served());
+  // A second candidate (other keyframe rule) detects nothing new on the frames the first detected.
+  VoParams kf2 = kf;
+  kf2.kf_min_inliers = 2 * kf.kf_min_inliers;
+  const int served1 = same.served();
+  replayRun(*seq, kf2, false, nullptr, ro);
+  CHECK(same.served() > served1);
+  CHECK(same.detected() <= static_cast<int>(seq->frames.size()));
+  CHECK(same.detected() < same.served());
+  // From a lower floor (selection by response): close to the plain run, not bit for bit.
+  const DetectionMemo low(seq, kf, 0.5 * kf.tau_a);
+  ro.memo = &low;
+  ObjectiveOptions o;
+  const double e_plain = computeAte(seq->gt, plain.est, o.max_dt_s).rmse_m;
+  const double e_low = computeAte(seq->gt, replayRun(*seq, kf, false, nullptr, ro).est, o.max_dt_s).rmse_m;
+  CAPTURE(e_plain, e_low);
+  CHECK(std::abs(e_low - e_plain) <= std::max(0.003, 0.25 * e_plain));
+  // Another AKAZE knob: the memo does not serve it (detected directly).
+  VoParams other = kf;
+  other.akaze_octaves = kf.akaze_octaves + 1;
+  CHECK_FALSE(low.serves(other));
+  CHECK(low.serves(kf));
+}
+
+TEST_CASE("The frame budget: a set that makes every frame a keyframe is infeasible or penalised under a budget the default keeps",
+          "[cache][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_xyz");
+  cv::setNumThreads(1);
+  auto seq = loadPrefix(dir, 40);
+  SequenceCache cache(seq, std::vector<std::optional<FrameFeatures>>(seq->frames.size()), namedParams("keyframe"), kTauLo);
+  const VoParams def = namedParams("keyframe");
+  VoParams every = def;
+  every.kf_min_inliers = 5000;  // more inliers than any frame has: every frame becomes a keyframe
+  ObjectiveOptions o;
+  // Fixed model costs (inputs of the model, not measurements): the test is about the rule.
+  o.budget.costs.point_us = 10;
+  o.budget.costs.detect_ms = 30;
+  o.budget.costs.anchor_ms = 5;
+  o.budget.enabled = false;
+  const RunScore d0 = scoreRun(cache, def, 1, o), e0 = scoreRun(cache, every, 1, o);
+  REQUIRE(std::isfinite(d0.value));
+  REQUIRE(std::isfinite(e0.value));
+  CAPTURE(d0.frame_ms, e0.frame_ms);
+  REQUIRE(d0.frame_ms > 0);
+  REQUIRE(e0.frame_ms > d0.frame_ms);
+  // A budget between the two: the default keeps it, the every-keyframe set does not.
+  o.budget.enabled = true;
+  o.budget.budget_ms = 0.5 * (d0.frame_ms + e0.frame_ms);
+  o.budget.mode = BudgetMode::kInfeasible;
+  const RunScore d1 = scoreRun(cache, def, 1, o), e1 = scoreRun(cache, every, 1, o);
+  CHECK(d1.value == d0.value);
+  CHECK_FALSE(std::isfinite(e1.value));
+  CHECK_THAT(e1.error, Catch::Contains("budget"));
+  o.budget.mode = BudgetMode::kPenalty;
+  const RunScore d2 = scoreRun(cache, def, 1, o), e2 = scoreRun(cache, every, 1, o);
+  CHECK(d2.value == d0.value);
+  REQUIRE(std::isfinite(e2.value));
+  CHECK(e2.error_m == e0.value);
+  CHECK(e2.value > e2.error_m);
+  CHECK(e2.frame_ms == e0.frame_ms);
+  CHECK_THROWS_AS(parseBudgetMode("soft"), std::invalid_argument);
+}

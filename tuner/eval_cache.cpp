@@ -214,10 +214,44 @@ SequenceCache::Stats SequenceCache::stats() const {
   return stats_;
 }
 
+DetectionMemo::DetectionMemo(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo)
+    : seq_(std::move(seq)), detect_(detect), tau_lo_(tau_lo) {
+  if (!seq_->images) throw std::invalid_argument("detection memo: sequence " + seq_->name + ": the images were dropped");
+  detect_.tau_a = tau_lo;
+  detect_.detect_floor_tau = 0;
+  slots_.resize(seq_->frames.size());
+  for (auto& s : slots_) s = std::make_unique<Slot>();
+}
+
+FrameFeatures DetectionMemo::detect(const Frame& f, const VoParams& p) const {
+  const int64_t i = seq_->frames.empty() ? -1 : static_cast<int64_t>(f.seq) - static_cast<int64_t>(seq_->frames[0].seq);
+  // Only this sequence's own frames (same pixels) and a detection the floor serves.
+  if (i < 0 || i >= static_cast<int64_t>(slots_.size()) || seq_->frames[i].seq != f.seq ||
+      seq_->frames[i].rgb.data != f.rgb.data || !cacheServes(detect_, tau_lo_, p))
+    return extractFeatures(f, seq_->cam, p);
+  Slot& s = *slots_[i];
+  std::call_once(s.once, [&] {
+    s.all = extractFeatures(f, seq_->cam, detect_);
+    ++detected_;
+  });
+  ++served_;
+  FrameFeatures out = selectByResponse(s.all, p.tau_a);
+  out.detect_ms = s.all.detect_ms;
+  out.depth_ms = s.all.depth_ms;
+  return out;
+}
+
+const DetectionMemo* SequenceCache::detectionMemo() const {
+  if (!seq_->images) return nullptr;
+  std::call_once(memo_once_, [this] { memo_ = std::make_shared<DetectionMemo>(seq_, detect_, tau_lo_); });
+  return memo_.get();
+}
+
 VoRun replayRun(const Sequence& seq, const VoParams& p, bool keep_frames, ReplayCounts* counts_out, const ReplayOptions& opt) {
   if (!seq.images)
     throw std::invalid_argument("sequence " + seq.name + ": a replay needs the images, which were dropped after detection");
   Odometry odo(seq.cam, p);
+  if (opt.memo) odo.setDetector([memo = opt.memo](const Frame& f, const VoParams& q) { return memo->detect(f, q); });
   ReplayCounts counts;
   counts.keyframe_method = p.vo_method() == VoMethod::kKeyframe;
   int total = 0;

@@ -33,6 +33,7 @@
 #include "tuner/frame_model.hpp"
 #include "tuner/thread_pool.hpp"
 
+#include <atomic>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -66,6 +67,8 @@ struct VoRun {
   int failed = 0;                  ///< frames with a failure status (not counting the first / bad frames)
 };
 
+class DetectionMemo;
+
 /// Per-sequence cache of the theta-independent work.
 class SequenceCache {
  public:
@@ -87,6 +90,9 @@ class SequenceCache {
   const FrameFeatures* features(int i) const { return features_[i] ? &*features_[i] : nullptr; }
   /// False for a cache built without detection (every candidate is then a replay or a full run).
   bool hasFeatures() const;
+  /// The keyframe method's shared detections over this sequence (made on first call, at tau_lo
+  /// with the cache's detection knobs); nullptr when the images were dropped.
+  const DetectionMemo* detectionMemo() const;
 
   /// True when `p` can be evaluated from this cache (see the header comment); else `why` says what differs.
   bool compatible(const VoParams& p, std::string* why = nullptr) const;
@@ -126,11 +132,41 @@ class SequenceCache {
   mutable std::mutex mu_;
   mutable std::map<std::pair<int, int>, std::unique_ptr<Table>> tables_;
   mutable Stats stats_;
+  mutable std::once_flag memo_once_;
+  mutable std::shared_ptr<DetectionMemo> memo_;
 };
 
 /// SequenceCache::compatible without a cache: can a cache detected with `detect` at `tau_lo`
 /// serve `p`? Else `why` says what differs.
 bool cacheServes(const VoParams& detect, double tau_lo, const VoParams& p, std::string* why = nullptr);
+
+/// The keyframe method's AKAZE, shared by every candidate of a sequence: each frame is detected
+/// once, on first use (thread-safe), at the search box's lowest tau_A with the base set's other
+/// detection knobs, and a candidate gets the keypoints whose response passes its tau_A
+/// (selectByResponse), as the paper's cache does. A replay through the memo equals a plain run
+/// bit for bit when the candidate's tau_A is the memo's; above it, up to AKAZE's non-maximum
+/// suppression (tests/test_tuner_cache.cpp bounds the ATE effect). A candidate the memo cannot
+/// serve (another AKAZE knob, tau_A below tau_lo, a frame not of the sequence) is detected directly.
+class DetectionMemo {
+ public:
+  DetectionMemo(std::shared_ptr<const Sequence> seq, const VoParams& detect, double tau_lo);
+  /// For Odometry::setDetector.
+  FrameFeatures detect(const Frame& f, const VoParams& p) const;
+  bool serves(const VoParams& p) const { return cacheServes(detect_, tau_lo_, p); }
+  int detected() const { return detected_.load(); }  ///< frames detected so far
+  int served() const { return served_.load(); }      ///< detections answered from the memo
+
+ private:
+  struct Slot {
+    std::once_flag once;
+    FrameFeatures all;
+  };
+  std::shared_ptr<const Sequence> seq_;
+  VoParams detect_;
+  double tau_lo_;
+  std::vector<std::unique_ptr<Slot>> slots_;
+  mutable std::atomic<int> detected_{0}, served_{0};
+};
 
 /// Options of replayRun.
 struct ReplayOptions {
@@ -139,6 +175,7 @@ struct ReplayOptions {
   const FrameCosts* costs = nullptr;
   double stop_above_ms = 0;
   std::vector<double>* job_ms = nullptr;  ///< wall time of each keyframe job, when given
+  const DetectionMemo* memo = nullptr;     ///< shared detections (else each frame is detected afresh)
 };
 
 /// A plain run of `p` over the frames in memory, as `rgbdvo run` makes it: Odometry::process per

@@ -51,6 +51,8 @@ RunScore scoreRun(const SequenceCache& cache, const VoParams& p, uint64_t seed, 
     if (replay) {
       ReplayOptions ro;
       if (costs.valid()) ro.costs = &costs;
+      // AKAZE once per frame for all candidates (DetectionMemo); --no-cache detects afresh.
+      if (opt.use_cache) ro.memo = cache.detectionMemo();
       if (budget_ms > 0 && opt.budget.mode == BudgetMode::kInfeasible) {
         ro.stop_above_ms = budget_ms;
       }

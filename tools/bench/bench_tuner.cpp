@@ -308,12 +308,68 @@ int kfcost(const cli::Args& a) {
   return 0;
 }
 
+// Seconds per keyframe-method candidate, old vs new, in one process: each candidate replayed
+// with its own AKAZE (what every candidate paid before the detection memo, and what --no-cache
+// still does) and through the sequence's DetectionMemo (frames detected once at kTuneTauLo,
+// shared). The memo's one-off detections are timed apart. Thread CPU time, one thread.
+int kfmemo(const cli::Args& a) {
+  const std::string dir = dataDir(a) + "/tum_fr1_xyz";
+  cv::setNumThreads(1);
+  auto seq = std::make_shared<const Sequence>(loadTumSequence(dir));
+  const VoParams base = namedParams("keyframe");
+  // The default set and variants across the keyframe box: tau_a and kf_min_inliers moved.
+  std::vector<VoParams> cands;
+  for (double tau : {base.tau_a, 0.5 * base.tau_a, 2.0 * base.tau_a})
+    for (int kmi : {base.kf_min_inliers, 2 * base.kf_min_inliers}) {
+      VoParams p = base;
+      p.tau_a = tau;
+      p.kf_min_inliers = kmi;
+      cands.push_back(p);
+    }
+  ObjectiveOptions oo;
+  const double tau_lo = std::min(kTuneTauLo, 0.5 * base.tau_a);
+  const DetectionMemo memo_obj(seq, base, tau_lo);
+  const DetectionMemo* memo = &memo_obj;
+  double old_s = 0, new_s = 0, warm_s = 0, max_dev = 0;
+  std::printf("bench_tuner kfmemo: %s, %zu frames, %zu candidates, memo at tau_lo %g, one thread, thread CPU\n", dir.c_str(),
+              seq->frames.size(), cands.size(), tau_lo);
+  for (size_t k = 0; k < cands.size(); ++k) {
+    double c0 = threadCpuMs();
+    const VoRun r_old = replayRun(*seq, cands[k]);
+    const double t_old = 1e-3 * (threadCpuMs() - c0);
+    ReplayOptions ro;
+    ro.memo = memo;
+    const int before = memo->detected();
+    c0 = threadCpuMs();
+    const VoRun r_new = replayRun(*seq, cands[k], false, nullptr, ro);
+    const double t_new = 1e-3 * (threadCpuMs() - c0);
+    // A run that detected new frames paid the one-off work: counted apart, re-timed warm.
+    double t_warm = t_new;
+    if (memo->detected() > before) {
+      c0 = threadCpuMs();
+      replayRun(*seq, cands[k], false, nullptr, ro);
+      t_warm = 1e-3 * (threadCpuMs() - c0);
+      warm_s += t_new - t_warm;
+    }
+    const double e_old = scoreTrajectory(seq->gt, r_old.est, oo), e_new = scoreTrajectory(seq->gt, r_new.est, oo);
+    max_dev = std::max(max_dev, std::abs(e_new - e_old) / e_old);
+    old_s += t_old;
+    new_s += t_warm;
+    std::printf("  tau_a %.6g kf_min_inliers %d: own AKAZE %.3f s ATE %.5f m | memo %.3f s ATE %.5f m\n", cands[k].tau_a,
+                cands[k].kf_min_inliers, t_old, e_old, t_warm, e_new);
+  }
+  const double n = static_cast<double>(cands.size());
+  std::printf("per candidate: own AKAZE %.3f s, memo %.3f s (%.2fx); memo's one-off detections %.3f s; largest ATE change %.1f%%\n",
+              old_s / n, new_s / n, old_s / std::max(1e-9, new_s), warm_s, 100.0 * max_dev);
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || cli::wantsHelp(args)) {
-    std::cerr << "usage: bench_tuner speedup|ate|compare [--data DIR] [--reps N] [--params FILE] [--seeds N] "
+    std::cerr << "usage: bench_tuner speedup|ate|compare|kfcost|kfmemo [--data DIR] [--reps N] [--params FILE] [--seeds N] "
                  "[--budget N] [--threads T] [--seed S] [--out DIR]\n";
     return args.empty() ? 2 : 0;
   }
@@ -325,7 +381,8 @@ int main(int argc, char** argv) {
     if (mode == "ate") return ate(a);
     if (mode == "compare") return compare(a);
     if (mode == "kfcost") return kfcost(a);
-    std::cerr << "bench_tuner: unknown mode '" << mode << "' (speedup, ate, compare)\n";
+    if (mode == "kfmemo") return kfmemo(a);
+    std::cerr << "bench_tuner: unknown mode '" << mode << "' (speedup, ate, compare, kfcost, kfmemo)\n";
     return 2;
   } catch (const cli::UsageError& e) {
     std::cerr << "bench_tuner: " << e.what() << "\n";
