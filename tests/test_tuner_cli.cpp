@@ -67,6 +67,31 @@ TEST_CASE("rgbdvo tune writes the evaluation log, iterations, summary and a best
   }
 }
 
+TEST_CASE("rgbdvo tune says when its winner is not better than the base (warning in best.yaml and summary.txt, exit 0) and prints frame times",
+          "[cli][data]") {
+  RGBDVO_REQUIRE_DATA(dir, "tum_fr1_desk_9f");
+  const auto out = test::tempDir("tune_cli_worse");
+  // A tau_A box far above the keyframe default (0.00115): few keypoints, a worse trajectory than the base.
+  const std::string cmd = test::binPath("rgbdvo") + " tune --params tau_a --tau-lo 0.008 --tau-hi 0.01 --sequence " + dir +
+                          " --particles 2 --iterations 1 --threads 2 --report-seeds 2 --no-plot --quiet --out " + out.string();
+  REQUIRE(run(cmd) == 0);
+  auto slurp = [](const std::filesystem::path& p) {
+    std::ifstream in(p);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+  };
+  const std::string yaml = slurp(out / "best.yaml"), sum = slurp(out / "summary.txt");
+  CHECK_THAT(yaml, Catch::Contains("# warning: the tuned set is not better than the base (keyframe)"));
+  CHECK_THAT(sum, Catch::Contains("warning: the tuned set is not better than the base (keyframe)"));
+  CHECK_THAT(sum, Catch::Contains(" ms") && Catch::Contains("  frame "));
+  CHECK(validate(loadParamsFile((out / "best.yaml").string())).empty());
+  // --frame-budget-ms and --budget-mode are checked.
+  const std::string bin = test::binPath("rgbdvo") + " tune --sequence " + dir + " --out " + (out / "x").string();
+  CHECK(run(bin + " --frame-budget-ms 0") == 2);
+  CHECK(run(bin + " --budget-mode soft") == 2);
+}
+
 TEST_CASE("rgbdvo tune rejects bad usage with exit code 2 and a missing folder with 1", "[cli]") {
   const std::string bin = test::binPath("rgbdvo") + " tune";
   CHECK(run(bin + " --out /tmp/x") == 2);                                  // no --sequence

@@ -81,8 +81,10 @@ Search:
                            On by default for the keyframe method; the paper's method only when given
   --budget-mode M          infeasible (default: a set over the budget cannot win) | penalty (its error is
                            multiplied by 1 + 4 x (frame time / budget - 1))
-  --report-seeds N         VO seeds for the report of winner vs base/manual/op1/op2 (default 8, 0 = skip)
-  --no-cache               full re-run per candidate (slow; for checking the cache)
+  --report-seeds N         VO seeds for the report of winner vs base/manual/op1/op2, with each set's
+                           modelled frame time (default 8, 0 = skip)
+  --no-cache               full re-run per candidate (slow; for checking the cache; the keyframe
+                           method then detects per candidate instead of sharing one detection per frame)
   --no-plot                do not run tools/plot_tuning.py
   --quiet                  no progress lines
   --resume DIR             continue the run in DIR from DIR/evaluations.csv with its options (DIR/args.txt);
@@ -93,7 +95,9 @@ Writes OUT/evaluations.csv (every candidate: iteration, particle, theta, x, fitn
 errors, seconds; the journal --resume continues from), OUT/iterations.csv, OUT/best.yaml (for
 `rgbdvo run --params OUT/best.yaml`), OUT/summary.txt, OUT/args.txt, OUT/objective.txt and
 OUT/best_fitness.png, OUT/particles.png (python3 + matplotlib). OUT/.lock (flock, the holder's pid)
-keeps a second tune off the folder while one runs: it exits 2 naming that pid.
+keeps a second tune off the folder while one runs: it exits 2 naming that pid. A winner that is not
+better than --base (on the search objective, or in the report over the search or holdout sequences)
+is named in a warning on stderr, in summary.txt and in best.yaml's header; the exit status stays 0.
 )";
 
 const std::vector<std::string> kFlags{"no-cache", "no-plot", "quiet"};
@@ -706,17 +710,15 @@ int tuneCommand(const std::vector<std::string>& argv) {
     iters.close();
     const std::vector<std::string> on_bound = space.onBound(r.best_x);
     const std::string unit = needsBaseline(s.agg) ? " (x baseline)" : " m";
+    // Is the winner better than the base set? First on the search's own objective (the base's
+    // fitness from the baselines, scored on the error alone), then, with --report-seeds, on the
+    // report's seeds over the search sequences and over the holdouts.
+    std::vector<std::string> verdict;
     {
-      std::ostringstream y;
-      y << "# rgbdvo tune: method " << s.method << ", objective " << toString(s.oo.metric) << ", aggregate "
-        << toString(s.agg) << ", params " << s.strategy << ", base " << s.base_name << ", seed " << s.seed
-        << ", VO seeds 1.." << s.n_seeds << "\n";
-      for (int i : s.search) y << "# sequence " << s.entries[i].spec << " weight " << s.entries[i].weight << "\n";
-      y << "# best fitness " << fmt(r.best_fitness, 9) << unit << " after " << r.evaluations << " evaluations, "
-        << r.iterations << " iterations (" << toString(r.stop) << ")\n";
-      for (const auto& w : on_bound) y << "# warning: " << w << "\n";
-      y << toYaml(best);
-      writeFileAtomic(s.out / "best.yaml", y.str());
+      const double base_fitness = aggregate(s.agg, baselines, weights, baselines);
+      if (!(r.best_fitness < base_fitness))
+        verdict.push_back("the tuned set is not better than the base (" + s.base_name + ") on the search objective: " +
+                          fmt(r.best_fitness, 6) + " against " + fmt(base_fitness, 6) + unit + "; keep the base set");
     }
 
     std::ostringstream sum;
@@ -754,6 +756,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
       }
       for (int i = 0; i < static_cast<int>(s.entries.size()); ++i) rq.sequences.push_back(i);
       for (int k = 1; k <= s.report_seeds; ++k) rq.seeds.push_back(static_cast<uint64_t>(k));
+      rq.raw = true;  // the error itself; the modelled frame time is printed beside it
       const ScoreTable t = backend.score(rq);
       sum << toString(s.oo.metric) << " over VO seeds 1.." << s.report_seeds << " [m]:\n";
       for (size_t q = 0; q < rq.sequences.size(); ++q) {
@@ -761,15 +764,21 @@ int tuneCommand(const std::vector<std::string>& argv) {
         for (size_t k = 0; k < rq.sets.size(); ++k) {
           std::vector<double> v;
           std::string error;
+          double frame_ms = 0;
+          int timed = 0;
           for (size_t sd = 0; sd < rq.seeds.size(); ++sd) {
             const RunScore& run = t[rq.index(k, q, sd)];
             v.push_back(run.value);
             if (error.empty() && !std::isfinite(run.value)) error = run.error.empty() ? "not run" : run.error;
+            if (run.frame_ms > 0) frame_ms += run.frame_ms, ++timed;
           }
           const Spread sp = spreadOf(v);
           // A set no run of which could be scored says why rather than printing zeros (the
           // paper's sets detect with other AKAZE settings than a keyframe-method cache holds).
-          sum << "   " << spreadLine(names[k], sp, error) << "\n";
+          sum << "   " << spreadLine(names[k], sp, error);
+          // The modelled robot-side frame time (frame_model.hpp), mean over the seeds.
+          if (timed > 0) sum << "  frame " << fmt(frame_ms / timed, 3) << " ms";
+          sum << "\n";
         }
       }
       // The normalised aggregate of each set, over search and holdout sequences, with the base
@@ -789,15 +798,37 @@ int tuneCommand(const std::vector<std::string>& argv) {
           bool ok = true;
           for (double b : bl) ok = ok && std::isfinite(b) && b > 0;
           for (double x : v) ok = ok && std::isfinite(x);
-          sum << "  " << names[k] << " " << (ok ? fmt(aggregate(Aggregate::kNorm, v, w, bl), 4) : std::string("n/a"));
+          const double ratio = ok ? aggregate(Aggregate::kNorm, v, w, bl) : kInf;
+          sum << "  " << names[k] << " " << (ok ? fmt(ratio, 4) : std::string("n/a"));
+          if (k == 0 && !(ratio < 1.0))
+            verdict.push_back("the tuned set is not better than the base (" + s.base_name + ") over the " + label +
+                              " sequences, VO seeds 1.." + std::to_string(s.report_seeds) + ": " +
+                              (ok ? fmt(ratio, 4) + "x the base's " + toString(s.oo.metric) : std::string("not scored")));
         }
         sum << "\n";
       }
     }
+    {
+      std::ostringstream y;
+      y << "# rgbdvo tune: method " << s.method << ", objective " << toString(s.oo.metric) << ", aggregate "
+        << toString(s.agg) << ", params " << s.strategy << ", base " << s.base_name << ", seed " << s.seed
+        << ", VO seeds 1.." << s.n_seeds << "\n";
+      for (int i : s.search) y << "# sequence " << s.entries[i].spec << " weight " << s.entries[i].weight << "\n";
+      y << "# best fitness " << fmt(r.best_fitness, 9) << unit << " after " << r.evaluations << " evaluations, "
+        << r.iterations << " iterations (" << toString(r.stop) << ")\n";
+      for (const auto& w : on_bound) y << "# warning: " << w << "\n";
+      for (const auto& w : verdict) y << "# warning: " << w << "\n";
+      y << toYaml(best);
+      writeFileAtomic(s.out / "best.yaml", y.str());
+    }
+    for (const auto& w : verdict) sum << "warning: " << w << "\n";
     if (dist) dist->stop();
     writeFileAtomic(s.out / "summary.txt", sum.str());
     std::cout << sum.str();
     for (const auto& w : on_bound) std::cerr << "rgbdvo tune: warning: " << w << "\n";
+    // Exit status stays 0: the search itself succeeded; the warning (stderr, summary.txt and
+    // best.yaml's header) says the base set should be kept.
+    for (const auto& w : verdict) std::cerr << "rgbdvo tune: warning: " << w << "\n";
     fs::remove(journal_prev);
 
     if (s.plot) {
