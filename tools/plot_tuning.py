@@ -7,7 +7,8 @@ usage: python3 tools/plot_tuning.py OUT_DIR
 best_fitness.png: best fitness so far per iteration (and every evaluation as a dot).
 particles.png: candidate positions per iteration in the two projections of the paper's Fig. 7,
 (a) Gamma_o1 vs Gamma_o2 and (b) d_E1 vs d_E2, colour = iteration, marker size = tau_A
-(log scale), the best candidate as a large black dot. With --params tau_a: tau_A per iteration.
+(log scale), the best candidate as a large black dot. Otherwise (tau_A alone, the keyframe
+method's five knobs, any --params list): one panel per tuned knob, its value per iteration.
 """
 import csv
 import math
@@ -114,15 +115,30 @@ def main():
         fig.suptitle("candidates per iteration (marker size = tau_A, log scale)")
         fig.colorbar(sc, ax=axs, label="iteration")
     else:
-        fig, ax = plt.subplots(figsize=(6, 4))
-        sc = ax.scatter(col, [float(e["tau_a"]) for e in pts], c=col, cmap=cmap, s=12)
-        if best:
-            ax.scatter([int(best["iteration"])], [float(best["tau_a"])], c="k", s=120, label="best")
-            ax.legend()
-        ax.set_yscale("log")
-        ax.set_xlabel("iteration")
-        ax.set_ylabel("tau_A")
-        ax.set_title("candidates per iteration")
+        # Every tuned knob (the columns between "particle" and "x0": tau_A alone, the keyframe
+        # method's five, or a --params list), one panel each, value per iteration.
+        cols = list(evals[0].keys())
+        knobs = cols[cols.index("particle") + 1:cols.index("x0")] if "x0" in cols else ["tau_a"]
+        n = len(knobs)
+        ncol = min(3, n)
+        nrow = (n + ncol - 1) // ncol
+        fig, axs = plt.subplots(nrow, ncol, figsize=(5 * ncol, 3.6 * nrow), squeeze=False)
+        for k, knob in enumerate(knobs):
+            ax = axs[k // ncol][k % ncol]
+            vals = [float(e[knob]) for e in pts]
+            sc = ax.scatter(col, vals, c=col, cmap=cmap, s=12, vmin=0, vmax=max(1, n_iter))
+            if best:
+                ax.scatter([int(best["iteration"])], [float(best[knob])], c="k", s=120, label="best")
+                ax.legend(loc="best")
+            if knob == "tau_a" and min(vals) > 0:
+                ax.set_yscale("log")
+            ax.set_xlabel("iteration")
+            ax.set_ylabel(knob)
+            ax.set_title(f"{knob} per iteration")
+        for k in range(n, nrow * ncol):
+            axs[k // ncol][k % ncol].axis("off")
+        fig.suptitle("candidates per iteration (best as a black dot)")
+        fig.tight_layout()
     fig.savefig(os.path.join(out, "particles.png"), dpi=120)
     return 0
 
