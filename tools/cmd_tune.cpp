@@ -702,6 +702,12 @@ int tuneCommand(const std::vector<std::string>& argv) {
       return true;
     };
     const OptimResult r = runMethod(s.method, space.dims(), batch, common, s.particles);
+    // The keyframe method's shared AKAZE (DetectionMemo) on this process's sequences.
+    if (replay && !quiet)
+      for (const auto& [i, c] : caches)
+        if (const DetectionMemo* m = c->detectionMemo(); m && m->served() > 0)
+          std::cerr << "rgbdvo tune: " << entryName(s.entries[i]) << ": AKAZE shared across candidates: " << m->detected()
+                    << " frames detected once at tau_A " << s.tau_lo << ", " << m->served() << " detections served\n";
     if (!std::isfinite(r.best_fitness))
       throw std::runtime_error("no candidate could be scored (every VO run failed); see " + journal.string());
 
