@@ -709,7 +709,8 @@ int tuneCommand(const std::vector<std::string>& argv) {
           std::cerr << "rgbdvo tune: " << entryName(s.entries[i]) << ": AKAZE shared across candidates: " << m->detected()
                     << " frames detected once at tau_A " << s.tau_lo << ", " << m->served() << " detections served\n";
     if (!std::isfinite(r.best_fitness))
-      throw std::runtime_error("no candidate could be scored (every VO run failed); see " + journal.string());
+      throw std::runtime_error("no candidate could be scored (every VO run failed or was over the frame budget; --budget-mode penalty or a larger "
+                               "--frame-budget-ms relaxes the budget); see the error column of " + journal.string());
 
     const VoParams best = space.apply(base, r.best_x);
     evals.close();
