@@ -6,6 +6,7 @@
 #include "drivers/synth_source.hpp"
 #include "tools/app/cli.hpp"
 #include "tuner/dataset.hpp"
+#include "tuner/frame_model.hpp"
 #include "tuner/journal.hpp"
 #include "tuner/objective.hpp"
 #include "tuner/shard.hpp"
@@ -25,8 +26,12 @@
 #include <iomanip>
 #include <iostream>
 #include <limits>
+#include <optional>
 #include <set>
 #include <sstream>
+#include <cerrno>
+#include <fcntl.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 using namespace rgbdvo;
@@ -71,8 +76,15 @@ Search:
   --budget-s T             time budget in seconds (default none)
   --tau-lo X, --tau-hi X   tau_A search box (default 1e-4, 1e-2)
   --camera P|FILE          camera preset or YAML file for every sequence (default: the folder's)
-  --report-seeds N         VO seeds for the report of winner vs base/manual/op1/op2 (default 8, 0 = skip)
-  --no-cache               full re-run per candidate (slow; for checking the cache)
+  --frame-budget-ms MS     the robot-side frame time a set may take (default: each sequence's frame
+                           interval, 33.3 ms at 30 Hz); modelled from operation counts, see tuner/frame_model.hpp.
+                           On by default for the keyframe method; the paper's method only when given
+  --budget-mode M          infeasible (default: a set over the budget cannot win) | penalty (its error is
+                           multiplied by 1 + 4 x (frame time / budget - 1))
+  --report-seeds N         VO seeds for the report of winner vs base/manual/op1/op2, with each set's
+                           modelled frame time (default 8, 0 = skip)
+  --no-cache               full re-run per candidate (slow; for checking the cache; the keyframe
+                           method then detects per candidate instead of sharing one detection per frame)
   --no-plot                do not run tools/plot_tuning.py
   --quiet                  no progress lines
   --resume DIR             continue the run in DIR from DIR/evaluations.csv with its options (DIR/args.txt);
@@ -82,14 +94,17 @@ Search:
 Writes OUT/evaluations.csv (every candidate: iteration, particle, theta, x, fitness, the per-sequence
 errors, seconds; the journal --resume continues from), OUT/iterations.csv, OUT/best.yaml (for
 `rgbdvo run --params OUT/best.yaml`), OUT/summary.txt, OUT/args.txt, OUT/objective.txt and
-OUT/best_fitness.png, OUT/particles.png (python3 + matplotlib).
+OUT/best_fitness.png, OUT/particles.png (python3 + matplotlib). OUT/.lock (flock, the holder's pid)
+keeps a second tune off the folder while one runs: it exits 2 naming that pid. A winner that is not
+better than --base (on the search objective, or in the report over the search or holdout sequences)
+is named in a warning on stderr, in summary.txt and in best.yaml's header; the exit status stays 0.
 )";
 
 const std::vector<std::string> kFlags{"no-cache", "no-plot", "quiet"};
 const std::vector<std::string> kOptions{"method", "objective", "rpe-frames", "params", "base", "threads", "seed", "seeds",
                                         "particles", "iterations", "stall", "target", "max-evals", "budget-s", "tau-lo",
                                         "tau-hi", "camera", "report-seeds", "out", "dataset", "frames", "aggregate",
-                                        "resume"};
+                                        "resume", "frame-budget-ms", "budget-mode"};
 const std::vector<std::string> kRepeatable{"sequence", "holdout"};
 // What --resume may change: nothing the fitness of a candidate depends on.
 const std::set<std::string> kResumable{"threads", "iterations", "stall", "target", "max-evals", "budget-s",
@@ -211,6 +226,45 @@ void writeFileAtomic(const fs::path& p, const std::string& text) {
   fs::rename(tmp, p);
 }
 
+
+// One `tune` per output folder: OUT/.lock held with flock(2) for the life of the process, with
+// the holder's pid written in it. The kernel releases the lock when the holder exits (however it
+// ends), so a lock file left by a dead process is simply taken over. Exit 2 when held.
+class FolderLock {
+ public:
+  explicit FolderLock(const fs::path& dir) {
+    const fs::path p = dir / ".lock";
+    fd_ = ::open(p.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error("tuning folder lock " + p.string() + ": cannot open: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      const int err = errno;
+      char buf[32] = {0};
+      const ssize_t n = ::pread(fd_, buf, sizeof buf - 1, 0);
+      ::close(fd_);
+      fd_ = -1;
+      if (err != EWOULDBLOCK)
+        throw std::runtime_error("tuning folder lock " + p.string() + ": flock failed: " + std::strerror(err));
+      std::string pid = n > 0 ? std::string(buf, static_cast<size_t>(n)) : "";
+      while (!pid.empty() && (pid.back() == '\n' || pid.back() == ' ')) pid.pop_back();
+      throw cli::UsageError("--out " + dir.string() + ": the folder is in use by another rgbdvo tune (pid " +
+                            (pid.empty() ? std::string("unknown") : pid) + ", lock " + p.string() +
+                            "); wait for it to end or choose another --out");
+    }
+    const std::string me = std::to_string(::getpid()) + "\n";
+    if (::ftruncate(fd_, 0) != 0 || ::pwrite(fd_, me.data(), me.size(), 0) != static_cast<ssize_t>(me.size())) {
+      // The lock itself holds; only the pid shown to a second run is missing.
+    }
+  }
+  ~FolderLock() {
+    if (fd_ >= 0) ::close(fd_);
+  }
+  FolderLock(const FolderLock&) = delete;
+  FolderLock& operator=(const FolderLock&) = delete;
+
+ private:
+  int fd_ = -1;
+};
+
 // Message for SIGTERM / SIGINT on the process that owns the output: where the journal is.
 char g_signal_msg[1024];
 extern "C" void onSignal(int sig) {
@@ -262,6 +316,7 @@ struct Setup {
   SourceOptions so;
   bool quiet = false, resume = false, plot = true;
   CommonOptions common;
+  bool budget_given = false;
   VoParams base;
   std::shared_ptr<SearchSpace> space;
   std::vector<std::string> argv;  // as run (after --resume expansion)
@@ -350,6 +405,16 @@ Setup parse(const std::vector<std::string>& argv_in) {
     throw cli::UsageError(std::string("--params: ") + e.what());
   }
   s.oo.use_cache = !a.flag("no-cache");
+  s.budget_given = a.has("frame-budget-ms");
+  s.oo.budget.budget_ms = a.getDouble("frame-budget-ms", 0);
+  if (s.budget_given && !(s.oo.budget.budget_ms > 0 && std::isfinite(s.oo.budget.budget_ms)))
+    throw cli::UsageError("--frame-budget-ms = " + a.get("frame-budget-ms") + ": expected a number of milliseconds > 0");
+  try {
+    s.oo.budget.mode = parseBudgetMode(a.get("budget-mode", "infeasible"));
+  } catch (const std::invalid_argument& e) {
+    throw cli::UsageError(std::string("--budget-mode: ") + e.what());
+  }
+  s.oo.budget.enabled = s.base.vo_method() == VoMethod::kKeyframe || s.budget_given;
   s.oo.vo_seeds.clear();
   for (int k = 1; k <= s.n_seeds; ++k) s.oo.vo_seeds.push_back(static_cast<uint64_t>(k));
   if (a.has("camera")) {
@@ -372,6 +437,9 @@ std::string fingerprint(const Setup& s, const VoParams& base, const SearchSpace&
   std::ostringstream os;
   os << "objective " << toString(s.oo.metric) << " rpe_frames " << s.oo.rpe_delta_frames << " rpe_s "
      << exact(s.oo.rpe_delta_s) << " max_dt " << exact(s.oo.max_dt_s) << " cache " << s.oo.use_cache << "\n";
+  // The frame costs the budget is applied with are in frame_costs.txt (measured once, reused on resume).
+  if (s.oo.budget.enabled)
+    os << "frame_budget_ms " << exact(s.oo.budget.budget_ms) << " mode " << toString(s.oo.budget.mode) << "\n";
   os << "aggregate " << toString(s.agg) << "\nvo_seeds";
   for (auto v : s.oo.vo_seeds) os << " " << v;
   os << "\nbox " << s.strategy;
@@ -413,10 +481,28 @@ int tuneCommand(const std::vector<std::string>& argv) {
   };
 
   const bool root = rank == 0;
+  // The output folder is locked before any work (a second run on it refuses at once).
+  std::optional<FolderLock> folder_lock;
+  if (root) {
+    try {
+      fs::create_directories(s.out);
+      folder_lock.emplace(s.out);
+    } catch (const cli::UsageError& e) {
+      if (!job) throw;
+      std::cerr << who << ": " << e.what() << "\n";
+      job->abort(2);
+    } catch (const std::exception& e) {
+      if (!job) throw;
+      return fail(e.what());
+    }
+  }
   // A box the cache cannot serve (a dimension that changes detection) needs the images for full
   // re-runs of every candidate.
-  bool keep_images = !s.oo.use_cache;
-  for (int d = 0; d < space.dims(); ++d)
+  // The keyframe method replays every candidate from the frames in memory (bit-identical to a
+  // plain run): no floor detection, images kept. The paper's method uses the feature cache.
+  const bool replay = base.vo_method() == VoMethod::kKeyframe;
+  bool keep_images = !s.oo.use_cache || replay || s.budget_given;
+  for (int d = 0; d < space.dims() && !replay; ++d)
     for (double x : {0.0, 1.0}) {
       VoParams p = base;
       setParam(p, *space.dimensions()[d].spec, space.toValue(d, x));
@@ -444,14 +530,18 @@ int tuneCommand(const std::vector<std::string>& argv) {
   try {
     for (size_t i = 0; i < s.entries.size(); ++i) {
       if (owner[i] != rank) continue;
-      const LoadedSequence ls = loadEntry(s.entries[i], s.so, base, s.tau_lo, &pool, keep_images);
+      const LoadedSequence ls = loadEntry(s.entries[i], s.so, base, s.tau_lo, &pool, keep_images, !replay);
       if (ls.cache->sequence().gt.empty()) throw std::runtime_error("sequence " + s.entries[i].spec + ": no groundtruth.txt");
       const auto st = ls.cache->stats();
       std::ostringstream os;
-      os << who << ": " << entryName(s.entries[i]) << (s.entries[i].holdout ? " (holdout)" : "") << ": "
-         << ls.cache->frames() << " frames, " << st.keypoints_total << " keypoints at tau_A " << s.tau_lo
-         << "; load + detection " << fmt(ls.build_s, 3) << " s, tables " << fmt(ls.tables_s, 3) << " s, "
-         << fmt(st.bytes / 1e6, 3) << " MB\n";
+      os << who << ": " << entryName(s.entries[i]) << (s.entries[i].holdout ? " (holdout)" : "") << ": ";
+      if (replay)
+        os << ls.cache->frames() << " frames in memory (every candidate is a plain run replayed from them); load "
+           << fmt(ls.build_s, 3) << " s\n";
+      else
+        os << ls.cache->frames() << " frames, " << st.keypoints_total << " keypoints at tau_A " << s.tau_lo
+           << "; load + detection " << fmt(ls.build_s, 3) << " s, tables " << fmt(ls.tables_s, 3) << " s, "
+           << fmt(st.bytes / 1e6, 3) << " MB\n";
       info += os.str();
       caches[static_cast<int>(i)] = ls.cache;
     }
@@ -463,7 +553,38 @@ int tuneCommand(const std::vector<std::string>& argv) {
   if (root && !quiet)
     for (const auto& t : infos) std::cerr << t;
 
-  LocalScorer local(caches, ParamResolver(space, base), s.oo, &pool);
+  // The frame-time model's costs: measured once (on this process's first sequence) and kept in
+  // OUT/frame_costs.txt, which --resume reads back so that a resumed search scores as the first.
+  ObjectiveOptions oo = s.oo;
+  std::string costs_text;
+  if (oo.budget.enabled || replay) {
+    const fs::path cf = s.out / "frame_costs.txt";
+    try {
+      if (s.resume && fs::exists(cf)) {
+        std::ifstream in(cf);
+        std::stringstream ss;
+        ss << in.rdbuf();
+        oo.budget.costs = parseFrameCosts(ss.str(), cf.string());
+      } else {
+        for (const auto& [i, c] : caches)
+          if (c->sequence().images && !s.entries[i].holdout) {
+            oo.budget.costs = measureFrameCosts(c->sequence(), base);
+            break;
+          }
+      }
+    } catch (const std::exception& e) {
+      if (!job) throw;
+      return fail(e.what());
+    }
+    costs_text = formatFrameCosts(oo.budget.costs);
+    if (root && !quiet && oo.budget.costs.valid())
+      std::cerr << who << ": frame-time model: optical flow " << fmt(oo.budget.costs.point_us, 3) << " us per keypoint, AKAZE "
+                << fmt(oo.budget.costs.detect_ms, 3) << " ms per detection, keyframe job +" << fmt(oo.budget.costs.anchor_ms, 3)
+                << " ms; budget "
+                << (oo.budget.budget_ms > 0 ? fmt(oo.budget.budget_ms, 4) + " ms" : std::string("the frame interval"))
+                << (oo.budget.enabled ? std::string(", ") + toString(oo.budget.mode) : std::string(" (not applied)")) << "\n";
+  }
+  LocalScorer local(caches, ParamResolver(space, base), oo, &pool);
   if (!root) {
     try {
       serveScores(*job, local, owner, [&](int k) { maybeDie(die_at, k); });
@@ -479,7 +600,6 @@ int tuneCommand(const std::vector<std::string>& argv) {
     ScoreBackend& inner = dist ? static_cast<ScoreBackend&>(*dist) : static_cast<ScoreBackend&>(local);
     HookedBackend backend(inner, die_at);
 
-    fs::create_directories(s.out);
     const fs::path journal = s.out / "evaluations.csv", journal_prev = s.out / "evaluations.resume.csv";
     std::snprintf(g_signal_msg, sizeof g_signal_msg,
                   "\nrgbdvo tune: stopped by a signal%s; the evaluations of the completed iterations are in %s; "
@@ -501,6 +621,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
       for (const auto& t : absolutePaths(s.argv)) args += t + "\n";
       writeFileAtomic(s.out / "args.txt", args);
       writeFileAtomic(s.out / "objective.txt", fp);
+      if (!costs_text.empty()) writeFileAtomic(s.out / "frame_costs.txt", costs_text);
       fs::remove(journal_prev);
     }
 
@@ -509,6 +630,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
     breq.sets = {{SetRef::kBase, {}}};
     breq.sequences = s.search;
     breq.seeds = s.oo.vo_seeds;
+    breq.raw = true;
     const ScoreTable btab = backend.score(breq);
     std::vector<double> baselines, weights;
     std::vector<std::string> part_names;
@@ -580,25 +702,30 @@ int tuneCommand(const std::vector<std::string>& argv) {
       return true;
     };
     const OptimResult r = runMethod(s.method, space.dims(), batch, common, s.particles);
+    // The keyframe method's shared AKAZE (DetectionMemo) on this process's sequences.
+    if (replay && !quiet)
+      for (const auto& [i, c] : caches)
+        if (const DetectionMemo* m = c->detectionMemo(); m && m->served() > 0)
+          std::cerr << "rgbdvo tune: " << entryName(s.entries[i]) << ": AKAZE shared across candidates: " << m->detected()
+                    << " frames detected once at tau_A " << s.tau_lo << ", " << m->served() << " detections served\n";
     if (!std::isfinite(r.best_fitness))
-      throw std::runtime_error("no candidate could be scored (every VO run failed); see " + journal.string());
+      throw std::runtime_error("no candidate could be scored (every VO run failed or was over the frame budget; --budget-mode penalty or a larger "
+                               "--frame-budget-ms relaxes the budget); see the error column of " + journal.string());
 
     const VoParams best = space.apply(base, r.best_x);
     evals.close();
     iters.close();
     const std::vector<std::string> on_bound = space.onBound(r.best_x);
     const std::string unit = needsBaseline(s.agg) ? " (x baseline)" : " m";
+    // Is the winner better than the base set? First on the search's own objective (the base's
+    // fitness from the baselines, scored on the error alone), then, with --report-seeds, on the
+    // report's seeds over the search sequences and over the holdouts.
+    std::vector<std::string> verdict;
     {
-      std::ostringstream y;
-      y << "# rgbdvo tune: method " << s.method << ", objective " << toString(s.oo.metric) << ", aggregate "
-        << toString(s.agg) << ", params " << s.strategy << ", base " << s.base_name << ", seed " << s.seed
-        << ", VO seeds 1.." << s.n_seeds << "\n";
-      for (int i : s.search) y << "# sequence " << s.entries[i].spec << " weight " << s.entries[i].weight << "\n";
-      y << "# best fitness " << fmt(r.best_fitness, 9) << unit << " after " << r.evaluations << " evaluations, "
-        << r.iterations << " iterations (" << toString(r.stop) << ")\n";
-      for (const auto& w : on_bound) y << "# warning: " << w << "\n";
-      y << toYaml(best);
-      writeFileAtomic(s.out / "best.yaml", y.str());
+      const double base_fitness = aggregate(s.agg, baselines, weights, baselines);
+      if (!(r.best_fitness < base_fitness))
+        verdict.push_back("the tuned set is not better than the base (" + s.base_name + ") on the search objective: " +
+                          fmt(r.best_fitness, 6) + " against " + fmt(base_fitness, 6) + unit + "; keep the base set");
     }
 
     std::ostringstream sum;
@@ -636,6 +763,7 @@ int tuneCommand(const std::vector<std::string>& argv) {
       }
       for (int i = 0; i < static_cast<int>(s.entries.size()); ++i) rq.sequences.push_back(i);
       for (int k = 1; k <= s.report_seeds; ++k) rq.seeds.push_back(static_cast<uint64_t>(k));
+      rq.raw = true;  // the error itself; the modelled frame time is printed beside it
       const ScoreTable t = backend.score(rq);
       sum << toString(s.oo.metric) << " over VO seeds 1.." << s.report_seeds << " [m]:\n";
       for (size_t q = 0; q < rq.sequences.size(); ++q) {
@@ -643,15 +771,21 @@ int tuneCommand(const std::vector<std::string>& argv) {
         for (size_t k = 0; k < rq.sets.size(); ++k) {
           std::vector<double> v;
           std::string error;
+          double frame_ms = 0;
+          int timed = 0;
           for (size_t sd = 0; sd < rq.seeds.size(); ++sd) {
             const RunScore& run = t[rq.index(k, q, sd)];
             v.push_back(run.value);
             if (error.empty() && !std::isfinite(run.value)) error = run.error.empty() ? "not run" : run.error;
+            if (run.frame_ms > 0) frame_ms += run.frame_ms, ++timed;
           }
           const Spread sp = spreadOf(v);
           // A set no run of which could be scored says why rather than printing zeros (the
           // paper's sets detect with other AKAZE settings than a keyframe-method cache holds).
-          sum << "   " << spreadLine(names[k], sp, error) << "\n";
+          sum << "   " << spreadLine(names[k], sp, error);
+          // The modelled robot-side frame time (frame_model.hpp), mean over the seeds.
+          if (timed > 0) sum << "  frame " << fmt(frame_ms / timed, 3) << " ms";
+          sum << "\n";
         }
       }
       // The normalised aggregate of each set, over search and holdout sequences, with the base
@@ -671,15 +805,37 @@ int tuneCommand(const std::vector<std::string>& argv) {
           bool ok = true;
           for (double b : bl) ok = ok && std::isfinite(b) && b > 0;
           for (double x : v) ok = ok && std::isfinite(x);
-          sum << "  " << names[k] << " " << (ok ? fmt(aggregate(Aggregate::kNorm, v, w, bl), 4) : std::string("n/a"));
+          const double ratio = ok ? aggregate(Aggregate::kNorm, v, w, bl) : kInf;
+          sum << "  " << names[k] << " " << (ok ? fmt(ratio, 4) : std::string("n/a"));
+          if (k == 0 && !(ratio < 1.0))
+            verdict.push_back("the tuned set is not better than the base (" + s.base_name + ") over the " + label +
+                              " sequences, VO seeds 1.." + std::to_string(s.report_seeds) + ": " +
+                              (ok ? fmt(ratio, 4) + "x the base's " + toString(s.oo.metric) : std::string("not scored")));
         }
         sum << "\n";
       }
     }
+    {
+      std::ostringstream y;
+      y << "# rgbdvo tune: method " << s.method << ", objective " << toString(s.oo.metric) << ", aggregate "
+        << toString(s.agg) << ", params " << s.strategy << ", base " << s.base_name << ", seed " << s.seed
+        << ", VO seeds 1.." << s.n_seeds << "\n";
+      for (int i : s.search) y << "# sequence " << s.entries[i].spec << " weight " << s.entries[i].weight << "\n";
+      y << "# best fitness " << fmt(r.best_fitness, 9) << unit << " after " << r.evaluations << " evaluations, "
+        << r.iterations << " iterations (" << toString(r.stop) << ")\n";
+      for (const auto& w : on_bound) y << "# warning: " << w << "\n";
+      for (const auto& w : verdict) y << "# warning: " << w << "\n";
+      y << toYaml(best);
+      writeFileAtomic(s.out / "best.yaml", y.str());
+    }
+    for (const auto& w : verdict) sum << "warning: " << w << "\n";
     if (dist) dist->stop();
     writeFileAtomic(s.out / "summary.txt", sum.str());
     std::cout << sum.str();
     for (const auto& w : on_bound) std::cerr << "rgbdvo tune: warning: " << w << "\n";
+    // Exit status stays 0: the search itself succeeded; the warning (stderr, summary.txt and
+    // best.yaml's header) says the base set should be kept.
+    for (const auto& w : verdict) std::cerr << "rgbdvo tune: warning: " << w << "\n";
     fs::remove(journal_prev);
 
     if (s.plot) {
