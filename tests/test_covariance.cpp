@@ -194,9 +194,11 @@ TEST_CASE("keyframe method sets a covariance on every frame with a motion, large
     CHECK(r2.T_ref_cur.matrix() == last_T.matrix());
     CHECK((r2.cov_ref_cur - 400.0 * last).norm() <= 1e-9 * last.norm() * 400.0);
   }
-  // A frame without depth: no keypoints, the pose is carried by the motion prior.
+  // A frame without depth or image: no keypoints, nothing for depth ICP or PnP, the pose is
+  // carried by the motion prior.
   Frame blank = seq.frame(6);
-  blank.depth.setTo(0);
+  blank.depth = cv::Mat(blank.depth.size(), blank.depth.type(), cv::Scalar::all(0));
+  blank.rgb = cv::Mat(blank.rgb.size(), blank.rgb.type(), cv::Scalar::all(0));
   const FrameResult carried = vo.process(blank);
   REQUIRE(carried.status != VoStatus::kSuccess);
   REQUIRE(carried.cov_valid);

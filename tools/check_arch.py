@@ -40,7 +40,9 @@ def part_of(path):
 
 def include_target(inc):
     if inc.startswith("rgbdvo/"):
-        return "lcm" if re.match(r"rgbdvo/\w+_t\.hpp$", inc) else None
+        if re.match(r"rgbdvo/\w+_t\.hpp$", inc):
+            return "lcm"  # lcm-gen's types
+        inc = inc[len("rgbdvo/"):]  # installed-style "rgbdvo/core/x.hpp"
     if inc.startswith("tools/app/"):
         return "tools/app"
     first = inc.split("/")[0]

@@ -252,8 +252,8 @@ def odometry_covariance(odo):
     """The 6x6 covariance of T_ref_cur an odometry_t carries, else None. Expected (the C++ result's
     FrameResult::cov_ref_cur, moved to the body frame like odometry_t's translation/orientation):
     36 values row-major, left perturbation [translation (m); rotation (rad)] in the reference's
-    body frame; a `cov_valid` flag, when the type has one, says whether it is set (else: set when
-    non-zero). Older logs' odometry_t has no such field."""
+    body frame; a `covariance_valid` (or `cov_valid`) flag, when the type has one, says whether
+    it is set (else: set when non-zero). Older logs' odometry_t has no such field."""
     if odo is None:
         return None
     c = None
@@ -263,7 +263,7 @@ def odometry_covariance(odo):
             break
     if c is None or len(c) != 36:
         return None
-    valid = getattr(odo, "cov_valid", None)
+    valid = getattr(odo, "covariance_valid", getattr(odo, "cov_valid", None))
     if valid is not None and not valid:
         return None
     c = [float(v) for v in c]

@@ -104,7 +104,7 @@ def test_cameras_params_and_bad_input_raise_with_a_message(tmp_path):
     c = rgbdvo.Camera.preset("tum_fr1")
     assert c.fx == 517.3 and c.width == 640
     y = tmp_path / "cam.yaml"
-    y.write_text("preset: tum_fr1\nfx: 500\n")
+    y.write_text("preset: tum_fr1\nfx: 500\nfy: 500\n")
     assert rgbdvo.Camera.from_yaml(str(y)).fx == 500
     with pytest.raises(ValueError, match="camera preset 'nope'"):
         rgbdvo.Camera.preset("nope")

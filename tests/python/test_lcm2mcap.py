@@ -143,7 +143,14 @@ class RunLogToMcap(unittest.TestCase):
             T_lb = ((p.x, p.y, p.z), (o.x, o.y, o.z, o.w))
             cam_t, cam_q = compose(compose(inverse(T_bc), T_lb), T_bc)
             assert_pose_close(self, cam_t, cam_q, t, q, f"frame {i} camera pose")
-            self.assertEqual(list(msg.pose.covariance), [0.0] * 36)  # unknown: odometry_t has none
+            # odometry_t's covariance (the first frame has none: all zero, ROS's "unknown").
+            cov = list(msg.pose.covariance)
+            if i == 0:
+                self.assertEqual(cov, [0.0] * 36)
+            else:
+                self.assertTrue(all(cov[7 * k] > 0 for k in range(6)), f"frame {i} pose variances {cov[::7]}")
+                self.assertTrue(all(abs(cov[6 * r + c] - cov[6 * c + r]) <= 1e-12 * max(1.0, abs(cov[6 * r + c]))
+                                    for r in range(6) for c in range(6)), f"frame {i} covariance not symmetric")
             moved += math.dist(t, (0, 0, 0)) > 0.01
         self.assertGreater(moved, 10, "the run should move the camera")
 
@@ -324,7 +331,7 @@ class CovariancePropagation(unittest.TestCase):
             cov = [v for r in C[k] for v in r] if k else [0.0] * 36
             odo = NS(**{f: getattr(odometry_t(), f) for f in odometry_t.__slots__})
             odo.__dict__.update(utime=pose.utime, seq=k, ref_seq=ref.get(k, 0), status=1 if k == 0 else 0,
-                                is_keyframe=k in (0, 2), covariance=cov, cov_valid=k > 0)
+                                is_keyframe=k in (0, 2), covariance=cov, covariance_valid=k > 0)
             msgs.append((pose, odo))
         return T, rel, ref, C, msgs
 
@@ -375,19 +382,19 @@ class CovariancePropagation(unittest.TestCase):
     def test_invalid_or_absent_covariance_gives_zeros(self):
         T, rel, ref, C, msgs = self.frames()
         for pose, odo in msgs[1:]:
-            odo.cov_valid = False
+            odo.covariance_valid = False
         out = self.outputs(msgs)
         for k in (1, 2, 3):
             self.assertEqual(out[k], ([[0.0] * 6] * 6, [[0.0] * 6] * 6), f"frame {k}")
         for pose, odo in msgs:
-            del odo.covariance, odo.cov_valid
+            del odo.covariance, odo.covariance_valid
         out = self.outputs(msgs)
         self.assertEqual(out[2], ([[0.0] * 6] * 6, [[0.0] * 6] * 6))
 
 
 class CovarianceFieldsInTheLog(unittest.TestCase):
-    """An odometry_t that carries `covariance` and `cov_valid` (types generated here with lcm-gen
-    from the repository's .lcm files plus those fields): the converter uses them."""
+    """An odometry_t that carries `covariance` and `covariance_valid` (types generated here with
+    lcm-gen from the repository's .lcm files, the fields added where missing): the converter uses them."""
 
     def test_log_with_covariance_fields(self):
         import glob
@@ -402,8 +409,8 @@ class CovarianceFieldsInTheLog(unittest.TestCase):
             for f in glob.glob(os.path.join(src, "*.lcm")):
                 with open(f) as g:
                     text = g.read()
-                if os.path.basename(f) == "odometry_t.lcm":
-                    text = text[:text.rindex("}")] + "  double covariance[36];\n  boolean cov_valid;\n}\n"
+                if os.path.basename(f) == "odometry_t.lcm" and "covariance[36]" not in text:
+                    text = text[:text.rindex("}")] + "  boolean covariance_valid;\n  double covariance[36];\n}\n"
                 with open(os.path.join(d, os.path.basename(f)), "w") as g:
                     g.write(text)
             types = os.path.join(d, "py")
@@ -420,7 +427,7 @@ log = lcm.EventLog({path!r}, "w", overwrite=True)
 C = {C!r}
 for k in range(2):
     o = odometry_t(); o.utime = 1000000 + 100000 * k; o.seq = k; o.ref_seq = 0; o.status = [1, 0][k]
-    o.is_keyframe = k == 0; o.covariance = [v for r in C for v in r] if k else [0.0] * 36; o.cov_valid = k == 1
+    o.is_keyframe = k == 0; o.covariance = [v for r in C for v in r] if k else [0.0] * 36; o.covariance_valid = k == 1
     p = pose_t(); p.utime = o.utime; p.pos = [0.2 * k, 0.1 * k, 0.0]; p.orientation = [1.0, 0.0, 0.0, 0.0]
     log.write_event(k, "POSE", p.encode()); log.write_event(k, "ODO", o.encode())
 log.close()
