@@ -72,6 +72,9 @@ asan() {
   skip+='|One seed gives byte-identical frames|AKAZE finds as many keypoints on textured frames'
   skip+='|keyframe method is deterministic per seed|keyframe method recovers a rendered trajectory'
   skip+='|optical-flow tracking detects only for keyframes'
+  # The Python module built here would need the ASan runtime preloaded into an uninstrumented
+  # python3; the Release stage runs the Python tests (the library code they call runs here too).
+  skip+='|^python: import rgbdvo'
   local oni_skip='openni2: rgbdvo run on an .oni of the synthetic device matches its TUM replay'
   local rc=0 log=build-asan/ctest-asan.log
   # The whole output goes to the log; its tail (the summary and any failed test) to stdout.
