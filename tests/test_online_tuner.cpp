@@ -109,6 +109,9 @@ VoParams testParams() {
   // Detection on every frame: these tests follow the live detections into the window. The
   // optical-flow path (frames the live VO did not detect stay out of a job) has its own test at the end.
   p.track_flow = 0;
+  // The low-contrast frames are the shortage the tuner is for; contrast normalisation would undo
+  // it (it stretches them to grey_min_contrast before AKAZE), so it is off here.
+  p.grey_min_contrast = 0;
   return p;
 }
 
