@@ -15,6 +15,7 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <regex>
 #include <sstream>
 #include <thread>
 
@@ -189,7 +190,9 @@ TEST_CASE("eval --plot onto its own ground truth or estimate is refused with exi
 TEST_CASE("A closed stderr pipe does not stop the run: exit 0, every pose, the drop noted in the log file", "[safety][signals]") {
   const auto dir = tempDir("safety_pipe");
   writeSmallTumFolder(dir / "tum", 75);
-  const std::string run = exe() + " run --progress --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
+  // Not paced (--realtime would drop frames where the VO is slow, as under ASan): every frame
+  // gets a pose. The run takes over a second, long after head has gone.
+  const std::string run = exe() + " run --progress --source tum:" + (dir / "tum").string() + " --trajectory " +
                           (dir / "t.txt").string() + " --log-file " + (dir / "run.log").string();
   // head -2 exits after the start-up lines; every later progress line hits a closed pipe.
   const Cmd c = shell("( " + run + "; echo $? > " + (dir / "rc").string() + " ) 2>&1 | head -2");
@@ -325,7 +328,11 @@ TEST_CASE("Losing the LCM network mid-run is logged when it starts and when it r
   CHECK(failed != std::string::npos);
   CHECK(out.find("publishing recovered after", failed == std::string::npos ? 0 : failed) != std::string::npos);
   CHECK(out.find("messages could not be published") != std::string::npos);
-  CHECK(poseLines(slurp(dir / "t.txt")) == 90);
+  // Paced: a slow VO (ASan) drops frames; every processed one has its pose.
+  std::smatch m;
+  REQUIRE(std::regex_search(out, m, std::regex("frames: +([0-9]+) processed of 90 captured")));
+  CHECK(std::stoi(m[1]) > 10);
+  CHECK(poseLines(slurp(dir / "t.txt")) == std::stoi(m[1]));
 }
 
 // ------------------------------------------------------------------------------ bounded parsing
