@@ -5,6 +5,10 @@
 if(NOT TARGET rgbdvo_lcm)
   return()
 endif()
+# Test names with spaces (policy NEW; under OLD "python: x.py" splits into a name and a command).
+if(POLICY CMP0110)
+  cmake_policy(SET CMP0110 NEW)
+endif()
 set(RGBDVO_PYENV_PYTHON ${PROJECT_BINARY_DIR}/pyenv/bin/python)
 set(run_py ${CMAKE_CURRENT_SOURCE_DIR}/run_in_venv.sh)
 file(GLOB tests CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/test_*.py)
