@@ -54,7 +54,7 @@ struct RunConfig {
   std::string tuning_channel = "RGBDVO_TUNING";
   std::string info_channel = "RGBDVO_INFO";
   bool lcm_host_utime = false;   ///< `lcm.host_utime`: stamp LCM messages with the host clock at receipt (LcmPublisher::setHostUtime)
-  // on-line tuner (issue: on-line tuning); keys under `online_tuner:`
+  // on-line tuner; keys under `online_tuner:`
   bool online_enabled = false;
   int online_trigger_survivors = 50;   ///< trigger when fewer survive both RANSAC loops
   int online_window = 10;              ///< frames in the tuning window

@@ -1,4 +1,4 @@
-/// The on-line tuner (issue 6): when too few keypoints survive the RANSAC loops it tunes tau_A
+/// The on-line tuner: when too few keypoints survive the RANSAC loops it tunes tau_A
 /// (and optionally a second AKAZE knob and the RANSAC parameters) on a window of recent frames
 /// with a seeded PSO within a time budget, and hands the best parameters to the VO, which swaps
 /// them in between frames.

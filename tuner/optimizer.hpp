@@ -72,7 +72,7 @@ class PoolObjective : public BatchObjective {
   ThreadPool* pool_;
 };
 
-/// A starting point given by the caller (issue 6: particle 0 = the off-line best, the next ones
+/// A starting point given by the caller (on-line tuning: particle 0 = the off-line best, the next ones
 /// the bests of earlier jobs). With `fitness` set, the point is not evaluated again: that value is used.
 struct Seed {
   Eigen::VectorXd x;

@@ -126,6 +126,8 @@ class RunLogView(unittest.TestCase):
         self.assertEqual(pixels_near(self.png, PURPLE), 0, "no tuning event in this run")
 
 
+# Run only as `unshare -rn bash SCRIPT` (below): udpm stays inside that private network
+# namespace, on its loopback with the multicast route; set -e stops it if the route fails.
 LIVE_SCRIPT = r"""
 set -e
 ip link set lo up && ip route add 224.0.0.0/4 dev lo

@@ -1,4 +1,4 @@
-// bench_online: the on-line tuner (issue 6) measured.
+// bench_online: the on-line tuner measured (trigger to applied, the trajectory with and without it).
 //
 // Studies (--study, comma-separated; default all):
 //   floor   live VO cost of detecting at the tuner's floor (detect_floor_tau = tau_lo) and

@@ -1,4 +1,4 @@
-// bench_tuner: figures of the off-line tuner (issue 4).
+// bench_tuner: figures of the off-line tuner (cost per candidate, cache, optimizers).
 //
 //   build/bin/bench_tuner speedup [--data DIR] [--reps N]
 //       cost of one candidate evaluation, cached vs full re-run (Odometry::process), on
