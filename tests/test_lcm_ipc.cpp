@@ -22,21 +22,7 @@ using namespace rgbdvo::test;
 
 namespace {
 
-struct Cmd {
-  int rc = -1;
-  std::string out;
-};
-Cmd shell(const std::string& cmd) {
-  Cmd c;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  if (!p) return c;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) c.out.append(buf, n);
-  const int st = pclose(p);
-  c.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return c;
-}
+Cmd shell(const std::string& cmd) { return runCaptured(cmd + " 2>&1"); }
 
 std::string readFile(const std::filesystem::path& p) {
   std::ifstream f(p);

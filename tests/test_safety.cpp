@@ -25,31 +25,12 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Cmd {
-  int rc = -1;
-  std::string out;  // stdout and stderr
-};
-
 // Runs `cmd` through sh under `timeout` (its own 2>&1 and pipes allowed).
 Cmd shell(const std::string& cmd, int timeout_s = 120) {
-  Cmd c;
-  const std::string full = "timeout -s KILL " + std::to_string(timeout_s) + " sh -c '" + cmd + "' 2>&1";
-  FILE* p = popen(full.c_str(), "r");
-  if (!p) return c;
-  char buf[4096];
-  size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) c.out.append(buf, n);
-  const int st = pclose(p);
-  c.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-  return c;
+  return runCaptured("timeout -s KILL " + std::to_string(timeout_s) + " sh -c '" + cmd + "' 2>&1");
 }
 
 std::string exe() { return binPath("rgbdvo"); }
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-}
 
 void writeFile(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
 

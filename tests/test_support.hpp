@@ -2,10 +2,15 @@
 #pragma once
 
 #include <catch2/catch.hpp>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <string>
-#include <unistd.h>
 
 namespace rgbdvo::test {
 
@@ -29,6 +34,32 @@ inline std::filesystem::path tempDir(const std::string& tag) {
   std::filesystem::remove_all(p);
   std::filesystem::create_directories(p);
   return p;
+}
+
+/// A shell command's exit status (-1: it did not exit normally or did not start) and what it
+/// printed on stdout (and stderr, where the command line redirects it there).
+struct Cmd {
+  int rc = -1;
+  std::string out;
+};
+
+/// Runs `cmd_line` through popen (sh -c) and collects its stdout.
+inline Cmd runCaptured(const std::string& cmd_line) {
+  Cmd c;
+  FILE* p = popen(cmd_line.c_str(), "r");
+  if (!p) return c;
+  char buf[4096];
+  size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) c.out.append(buf, n);
+  const int st = pclose(p);
+  c.rc = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+  return c;
+}
+
+/// A file's bytes ("" when it cannot be read).
+inline std::string slurp(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
 }
 
 }  // namespace rgbdvo::test
