@@ -141,7 +141,7 @@ if(RGBDVO_WITH_OPENNI2)
   string(STRIP "${rgbdvo_ni_L} -lOpenNI2 -pthread" rgbdvo_drv_libs)
   set(rgbdvo_drv_cflags "-DRGBDVO_HAVE_OPENNI2=1")
 endif()
-rgbdvo_pc(drivers "rgbdvo frame sources (TUM replay, synthetic, OpenNI2)" "rgbdvo-config rgbdvo-core" ""
+rgbdvo_pc(drivers "rgbdvo frame sources (TUM replay, synthetic, OpenNI2)" "rgbdvo-config rgbdvo-core" "libpng"
   "${rgbdvo_drv_libs}" "${rgbdvo_drv_cflags}")
 rgbdvo_pc(tuner "rgbdvo off-line and on-line parameter search" "rgbdvo-drivers rgbdvo-core" "" "-pthread" "")
 set(rgbdvo_app_requires "rgbdvo-drivers rgbdvo-tuner rgbdvo-config rgbdvo-core")

@@ -68,7 +68,7 @@ This package holds the headers (<rgbdvo/core/odometry.hpp>, ...), the libraries
 rgbdvo_core, _config, _drivers, _tuner, _lcm and _app, their CMake package
 (find_package(rgbdvo), targets rgbdvo::core ...) and one pkg-config file per
 library (rgbdvo-core.pc ...).")
-set(rgbdvo_dev_depends "rgbdvo (= ${PROJECT_VERSION}), libopencv-dev (>= 4.2), libeigen3-dev (>= 3.3), libyaml-cpp-dev, pkg-config")
+set(rgbdvo_dev_depends "rgbdvo (= ${PROJECT_VERSION}), libopencv-dev (>= 4.2), libeigen3-dev (>= 3.3), libyaml-cpp-dev, libpng-dev, pkg-config")
 if(RGBDVO_WITH_LCM)
   string(APPEND rgbdvo_dev_depends ", liblcm-dev, liblcm-bin, libglib2.0-dev")
 endif()

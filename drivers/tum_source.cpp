@@ -4,6 +4,8 @@
 // skip it. See drivers/README_tum.md.
 #include "drivers/tum_source.hpp"
 
+#include "drivers/image_file.hpp"
+
 #include "config/config.hpp"
 #include "core/metrics.hpp"
 #include "core/text.hpp"
@@ -227,15 +229,11 @@ CameraIntrinsics readEth3dCalibration(const fs::path& file, const fs::path& firs
   CameraIntrinsics c;
   c.fx = v[0], c.fy = v[1], c.cx = v[2], c.cy = v[3];
   c.rolling_shutter_ms = 0.0;
-  cv::Mat first;
-  try {
-    first = cv::imread(first_rgb.string(), cv::IMREAD_UNCHANGED);
-  } catch (const std::exception&) {
-    first.release();
-  }
+  std::string why;
+  const cv::Mat first = readImageFile(first_rgb.string(), ImageRead::kUnchanged, &why);
   if (first.empty())
     throw SourceError(file.string() + ": gives no image size and the first colour image " + first_rgb.string() +
-                      " cannot be read, expected a readable image (or give a camera file with width and height)");
+                      ": " + why + ", expected a readable image (or give a camera file with width and height)");
   c.width = first.cols, c.height = first.rows;
   if (const std::string e = c.validate(); !e.empty()) throw SourceError(file.string() + ": " + e);
   return c;
@@ -342,10 +340,11 @@ class TumSource final : public FrameSource {
       if (!fs::exists(path, ec)) return path.string() + ": no such file (listed at " + p.where + ")";
       if (!fs::is_regular_file(path, ec)) return path.string() + ": not a regular file (listed at " + p.where + ")";
     }
-    f.rgb = cv::imread(rgb_path.string(), cv::IMREAD_COLOR);
-    if (f.rgb.empty()) return rgb_path.string() + ": cannot decode image (corrupt or not an image; listed at " + p.where + ")";
-    f.depth = cv::imread(depth_path.string(), cv::IMREAD_UNCHANGED);
-    if (f.depth.empty()) return depth_path.string() + ": cannot decode image (corrupt or not an image; listed at " + p.where + ")";
+    std::string why;
+    f.rgb = readImageFile(rgb_path.string(), ImageRead::kColour, &why);
+    if (f.rgb.empty()) return rgb_path.string() + ": " + why + " (listed at " + p.where + ")";
+    f.depth = readImageFile(depth_path.string(), ImageRead::kUnchanged, &why);
+    if (f.depth.empty()) return depth_path.string() + ": " + why + " (listed at " + p.where + ")";
     if (f.depth.depth() == CV_8U || f.depth.depth() == CV_8S)
       return depth_path.string() + ": 8-bit depth, expected 16-bit (CV_16UC1)";
     if (f.depth.type() != CV_16UC1)

@@ -1,10 +1,14 @@
 // TUM folder replay: association as TUM's associate.py, associations files, the camera choice,
 // every bad-input case (message names the file and line, no crash), and the real fr1_xyz folder.
 #include "drivers/frame_source.hpp"
+#include "drivers/image_file.hpp"
 #include "drivers/tum_source.hpp"
 #include "test_support.hpp"
 
 #include <opencv2/imgcodecs.hpp>
+
+#include <fcntl.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdio>
@@ -323,7 +327,7 @@ TEST_CASE("TUM source: every bad image is a counted kBadFrame with its message a
   SECTION("corrupt PNG") {
     const fs::path dir = makeFolder("corrupt", {1.0}, {1.0});
     writeText(dir / "depth" / "0.png", "\x89PNG\r\n\x1a\n this is not a png");
-    CHECK(badFrameError(dir).find("depth/0.png: cannot decode image") != std::string::npos);
+    CHECK(badFrameError(dir).find("depth/0.png: corrupt PNG (libpng: ") != std::string::npos);
   }
   SECTION("truncated PNG and an empty file") {
     const fs::path dir = makeFolder("truncated", {1.0}, {1.0});
@@ -331,7 +335,8 @@ TEST_CASE("TUM source: every bad image is a counted kBadFrame with its message a
     const std::string png((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
     REQUIRE(png.size() > 60);
     writeText(dir / "rgb" / "0.png", png.substr(0, png.size() / 2));
-    CHECK(badFrameError(dir).find("rgb/0.png: cannot decode image") != std::string::npos);
+    CHECK(badFrameError(dir).find("rgb/0.png: corrupt PNG (libpng: Read Error) (listed at rgb.txt:4 / depth.txt:4)") !=
+          std::string::npos);
     writeText(dir / "rgb" / "0.png", "");
     CHECK(badFrameError(dir).find("rgb/0.png: cannot decode image") != std::string::npos);
   }
@@ -426,4 +431,101 @@ TEST_CASE("TUM source reads the fr1_desk associate.txt and 7-Scenes with a milli
     REQUIRE(second.kind == SourceItem::Kind::kFrame);
     CHECK(second.frame.utime == 33333);
   }
+}
+
+namespace {
+
+using test::dataRoot;
+using test::slurp;
+using test::tempDir;
+
+// What `fn` writes to file descriptor 2 (where libpng's default handlers print).
+template <typename Fn>
+std::string stderrOf(Fn fn) {
+  const fs::path capture = tempDir("stderr") / "err.txt";
+  std::fflush(stderr);
+  const int saved = ::dup(2);
+  const int fd = ::open(capture.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  ::dup2(fd, 2);
+  ::close(fd);
+  fn();
+  std::fflush(stderr);
+  ::dup2(saved, 2);
+  ::close(saved);
+  return slurp(capture);
+}
+
+void requireSamePixels(const std::string& path, ImageRead mode) {
+  std::string why;
+  const cv::Mat ours = readImageFile(path, mode, &why);
+  const cv::Mat cv = cv::imread(path, mode == ImageRead::kColour ? cv::IMREAD_COLOR : cv::IMREAD_UNCHANGED);
+  INFO(path << " " << why);
+  REQUIRE(!cv.empty());
+  REQUIRE(ours.type() == cv.type());
+  REQUIRE(ours.size() == cv.size());
+  REQUIRE(cv::norm(ours, cv, cv::NORM_INF) == 0.0);
+}
+
+}  // namespace
+
+TEST_CASE("image files: the PNG reader gives cv::imread's pixels for every layout") {
+  const fs::path dir = tempDir("imagefile");
+  cv::Mat rgb(37, 53, CV_8UC3), grey8(37, 53, CV_8UC1), grey16(37, 53, CV_16UC1), rgba(37, 53, CV_8UC4), rgb16(37, 53, CV_16UC3);
+  cv::RNG rng(7);
+  for (cv::Mat* m : {&rgb, &grey8, &grey16, &rgba, &rgb16}) rng.fill(*m, cv::RNG::UNIFORM, 0, 65535);
+  const std::vector<std::pair<std::string, cv::Mat>> files = {
+      {"rgb.png", rgb}, {"grey8.png", grey8}, {"grey16.png", grey16}, {"rgba.png", rgba}, {"rgb16.png", rgb16}, {"rgb.jpg", rgb}};
+  for (const auto& [name, m] : files) {
+    REQUIRE(cv::imwrite((dir / name).string(), m));
+    for (ImageRead mode : {ImageRead::kColour, ImageRead::kUnchanged}) requireSamePixels((dir / name).string(), mode);
+  }
+  // Real sensor frames when the shared data is there (TUM colour and 16-bit depth, 7-Scenes):
+  // every 7th PNG met, 12 at most.
+  int met = 0, compared = 0;
+  if (fs::is_directory(dataRoot()))
+    for (const auto& e : fs::recursive_directory_iterator(dataRoot())) {
+      if (e.path().extension() != ".png" || ++met % 7 != 0) continue;
+      requireSamePixels(e.path().string(), ImageRead::kColour);
+      requireSamePixels(e.path().string(), ImageRead::kUnchanged);
+      if (++compared == 12) break;
+    }
+  WARN("shared-data PNG files compared: " << compared);
+}
+
+TEST_CASE("image files: a corrupt PNG gives libpng's reason and nothing on stderr") {
+  const fs::path dir = tempDir("imagefile_bad");
+  cv::Mat rgb(48, 64, CV_8UC3);
+  cv::RNG(3).fill(rgb, cv::RNG::UNIFORM, 0, 255);
+  std::vector<uchar> png;
+  REQUIRE(cv::imencode(".png", rgb, png));
+  const auto write = [&](const std::string& name, const std::string& bytes) {
+    std::ofstream(dir / name, std::ios::binary) << bytes;
+    return (dir / name).string();
+  };
+  const std::string whole(png.begin(), png.end());
+  std::string crc = whole;
+  crc[whole.size() / 2] ^= 0x5a;  // inside IDAT: its CRC no longer matches
+  struct Case {
+    std::string path, reason;
+  };
+  const std::vector<Case> cases = {
+      {write("truncated.png", whole.substr(0, whole.size() / 2)), "corrupt PNG (libpng: Read Error)"},
+      {write("crc.png", crc), "corrupt PNG (libpng: "},
+      {write("header.png", whole.substr(0, 8) + "garbage garbage garbage"), "corrupt PNG (libpng: "},
+      {write("empty.png", ""), "cannot decode image"},
+  };
+  for (const Case& c : cases) {
+    for (ImageRead mode : {ImageRead::kColour, ImageRead::kUnchanged}) {
+      std::string why;
+      cv::Mat m;
+      const std::string err = stderrOf([&] { m = readImageFile(c.path, mode, &why); });
+      INFO(c.path << ": " << why << " / stderr: " << err);
+      CHECK(m.empty());
+      CHECK(why.find(c.reason) == 0);
+      CHECK(err.empty());
+    }
+  }
+  std::string why;
+  CHECK(readImageFile((dir / "absent.png").string(), ImageRead::kColour, &why).empty());
+  CHECK(why == "cannot open: No such file or directory");
 }
