@@ -9,10 +9,13 @@
 // subscriber thread counting every message, and a second publisher writing a file:// log.
 //
 // Every --sample-s (default 60 s) it prints one row: frames processed and dropped in the
-// interval, the VO's process time p50/p99/max (Odometry::process, ms), RSS (MiB), messages the
-// subscriber got, tuning jobs so far. At the end: the RSS slope (least squares over the samples
-// after the first, MiB per hour), and the accounting: trajectory lines, stats rows, subscriber
-// poses and log events against frames processed.
+// interval, the VO's process time p50/p99/max (Odometry::process, ms), RSS (MiB), the malloc
+// heap (glibc mallinfo2, all arenas: bytes in use by the program and bytes free but kept by the
+// allocator), threads, messages the subscriber got, tuning jobs so far; the rows also go to
+// OUT/soak/samples.csv (tools/bench/plot_soak.py draws them). At the end: the RSS slope (least
+// squares over the samples after the first, and over the last 20 minutes, MiB per hour), and
+// the accounting: trajectory lines, stats rows, subscriber poses and log events against frames
+// processed.
 //
 // Phases after the soak (each --phase-s, default 60 s), same loop:
 //   slow-subscriber  the memq subscriber sleeps --slow-ms (default 200) per message, slower than
@@ -34,6 +37,8 @@
 
 #include <lcm/lcm-cpp.hpp>
 
+#include <malloc.h>
+
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -42,6 +47,7 @@
 #include <fstream>
 #include <iostream>
 #include <mutex>
+#include <sstream>
 #include <thread>
 #include <unistd.h>
 
@@ -56,6 +62,25 @@ double rssMiB() {
   long pages = 0, resident = 0;
   f >> pages >> resident;
   return static_cast<double>(resident) * static_cast<double>(::sysconf(_SC_PAGESIZE)) / (1024.0 * 1024.0);
+}
+
+// Where the resident memory is: the malloc heap the program holds, what the allocator keeps free
+// (in its arenas, not returned to the system), and the thread count (glibc gives each thread
+// that allocates concurrently an arena of its own, up to 8 per core).
+struct HeapSample {
+  double used_mib = 0, free_mib = 0;
+  int threads = 0;
+};
+
+HeapSample heapSample() {
+  const struct mallinfo2 mi = ::mallinfo2();
+  HeapSample h;
+  h.used_mib = static_cast<double>(mi.uordblks + mi.hblkhd) / (1024.0 * 1024.0);
+  h.free_mib = static_cast<double>(mi.fordblks) / (1024.0 * 1024.0);
+  std::ifstream st("/proc/self/status");
+  for (std::string line; std::getline(st, line);)
+    if (line.rfind("Threads:", 0) == 0) h.threads = std::atoi(line.c_str() + 8);
+  return h;
 }
 
 /// Frames [first, first + count) of a scenario, rendered once, then replayed forward and backward
@@ -205,6 +230,8 @@ PhaseResult runPhase(const std::string& name, const std::vector<Frame>& ring, co
   rt.addSink(sampler);
 
   PhaseResult res;
+  std::ofstream csv(dir / "samples.csv");
+  csv << "minute,frames,dropped,p50_ms,p99_ms,max_ms,rss_mib,heap_used_mib,heap_free_mib,threads,lcm_msgs,jobs\n";
   std::atomic<bool> done{false};
   std::thread timer([&] {
     const auto t0 = Clock::now();
@@ -220,13 +247,19 @@ PhaseResult runPhase(const std::string& name, const std::vector<Frame>& ring, co
       SamplerSink::Interval iv = sampler->take();
       const double rss = rssMiB();
       res.rss.push_back(rss);
+      const HeapSample heap = heapSample();
       const uint64_t msgs = sub->poses.load() + sub->odometry.load() + sub->tuning.load();
-      if (table)
-        std::printf("%5.1f  %6llu %6llu  %7.1f %7.1f %7.1f  %8.1f  %8llu  %4llu\n", o.sample_s * k / 60.0,
+      char row[256];
+      std::snprintf(row, sizeof row, "%5.1f  %6llu %6llu  %7.1f %7.1f %7.1f  %8.1f %7.1f %7.1f %4d  %8llu  %4llu", o.sample_s * k / 60.0,
                     static_cast<unsigned long long>(iv.processed - last_processed),
                     static_cast<unsigned long long>(iv.dropped - last_dropped), percentile(iv.ms, 0.5),
                     percentile(iv.ms, 0.99), iv.ms.empty() ? 0.0 : *std::max_element(iv.ms.begin(), iv.ms.end()), rss,
-                    static_cast<unsigned long long>(msgs - last_msgs), static_cast<unsigned long long>(tuner->counters().launched));
+                    heap.used_mib, heap.free_mib, heap.threads, static_cast<unsigned long long>(msgs - last_msgs),
+                    static_cast<unsigned long long>(tuner->counters().launched));
+      if (table) std::printf("%s\n", row);
+      std::string fields;
+      for (std::istringstream in(row); in >> fields;) csv << fields << (in.peek() == EOF ? "" : ",");
+      csv << "\n" << std::flush;
       std::fflush(stdout);
       last_processed = iv.processed;
       last_dropped = iv.dropped;
@@ -288,11 +321,11 @@ void printAccounting(const std::string& name, const PhaseResult& r) {
               memq_ok ? "yes" : "NO", file_ok ? "yes" : "NO");
 }
 
-double slopePerHour(const std::vector<double>& rss, double sample_s) {
-  // Least squares over samples 1.. (the first includes warm-up: caches, tuner pools).
-  if (rss.size() < 3) return 0;
+double slopePerHour(const std::vector<double>& rss, double sample_s, size_t from = 1) {
+  // Least squares over samples from.. (the first includes warm-up: caches, tuner pools).
+  if (rss.size() < from + 2) return 0;
   double n = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
-  for (size_t i = 1; i < rss.size(); ++i) {
+  for (size_t i = from; i < rss.size(); ++i) {
     const double x = static_cast<double>(i) * sample_s / 3600.0, y = rss[i];
     n += 1, sx += x, sy += y, sxx += x * x, sxy += x * y;
   }
@@ -339,21 +372,27 @@ int main(int argc, char** argv) {
     synth.reset();
     std::printf("bench_soak: %s frames %d..%d as a ring, %.1f fps paced, %.1f min, samples every %.0f s, outputs in %s\n",
                 o.scenario.c_str(), o.first, o.first + o.count - 1, o.fps, o.minutes, o.sample_s, o.out.c_str());
-    std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB  lcm_msgs  jobs\n");
+    std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB heapMiB freeMiB thr  lcm_msgs  jobs\n");
     const PhaseResult soak = runPhase("soak", ring, cam, o, o.minutes * 60, 0, 0, true);
     printAccounting("soak", soak);
     std::printf("soak: RSS first %.1f MiB, last %.1f MiB, slope %.2f MiB/hour (least squares over samples 2..%zu)\n",
                 soak.rss.empty() ? 0 : soak.rss.front(), soak.rss.empty() ? 0 : soak.rss.back(), slopePerHour(soak.rss, o.sample_s),
                 soak.rss.size());
+    if (o.minutes > 20) {
+      // Samples k = from+1.. are at minutes past (minutes - 20): the last 20 minutes.
+      const size_t from = static_cast<size_t>(std::max(0.0, (o.minutes - 20.0) * 60.0 / o.sample_s));
+      std::printf("soak: RSS slope over the last 20 minutes %.2f MiB/hour (samples %zu..%zu)\n",
+                  slopePerHour(soak.rss, o.sample_s, from), from + 1, soak.rss.size());
+    }
     if (o.phases) {
       Options p = o;
       p.sample_s = std::min(o.sample_s, o.phase_s / 3);
       std::printf("\nslow subscriber (%d ms per message), %.0f s:\n", o.slow_ms, o.phase_s);
-      std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB  lcm_msgs  jobs\n");
+      std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB heapMiB freeMiB thr  lcm_msgs  jobs\n");
       const PhaseResult slow = runPhase("slow_subscriber", ring, cam, p, o.phase_s, o.slow_ms, 0, true);
       printAccounting("slow subscriber", slow);
       std::printf("\nstalled source (%.0f s stall after %.0f s), %.0f s:\n", o.stall_s, o.phase_s / 3, o.phase_s + o.stall_s);
-      std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB  lcm_msgs  jobs\n");
+      std::printf("  min  frames   drop   p50ms   p99ms   maxms   RSS_MiB heapMiB freeMiB thr  lcm_msgs  jobs\n");
       const PhaseResult stall = runPhase("stalled_source", ring, cam, p, o.phase_s + o.stall_s, 0,
                                          static_cast<uint64_t>(o.fps * o.phase_s / 3), true);
       printAccounting("stalled source", stall);
