@@ -67,7 +67,7 @@ class LiveModel:
         self.status = None       # the last odometry_t
         self.T_bc = None         # info_t's T_body_camera (t, q xyzw)
         self.gt = groundtruth or []
-        self.gt_body = None      # [(stamp_s, (x, y, z))] from the first matched stamp on, once aligned
+        self.gt_body = None      # [(stamp_s, body pose (t, q))] from the first matched stamp on, once aligned
         self.max_gt_dt = max_gt_dt
         self.first_cam = None    # (stamp_s, T_world_cam) of the first estimate
         self.n = {"pose": 0, "odometry": 0, "tuning": 0, "info": 0, "foreign": 0, "undecodable": 0}
@@ -111,7 +111,7 @@ class LiveModel:
                 for gs, G in self.gt:
                     if gs >= g[0] - self.max_gt_dt:
                         body = compose(compose(self.T_bc, compose(align, G)), inverse(self.T_bc))
-                        out.append((gs, body[0]))
+                        out.append((gs, body))
                 self.gt_body = out
 
     def pending_flush(self):
@@ -121,11 +121,15 @@ class LiveModel:
         self.poses.clear()
 
     def gt_drawn(self):
-        """The ground truth up to the latest estimate's stamp: it grows with the estimate."""
+        """The ground truth's positions up to the latest estimate's stamp: it grows with the estimate."""
+        return [T[0] for _s, T in self.gt_poses_drawn()]
+
+    def gt_poses_drawn(self):
+        """[(stamp_s, body pose (t, q))] of the ground truth up to the latest estimate's stamp."""
         if not self.gt_body or not self.traj:
             return []
         last = self.traj[-1][0] * 1e-6 + self.max_gt_dt
-        return [p for s, p in self.gt_body if s <= last]
+        return [(s, T) for s, T in self.gt_body if s <= last]
 
     def status_line(self):
         o = self.status
