@@ -42,14 +42,16 @@ install_missing() {
   fi
 }
 
-# The Python tools (tools/listen.py, lcm2mcap.py, mcap_listen.py, live_view.py) and their tests
+# The Python tools (tools/listen.py, lcm2mcap.py, mcap_listen.py, live_view.py, foxglove_bridge.py) and their tests
 # run in a venv under the build folder with PyPI's LCM bindings (the wheel carries its own
 # liblcm.so.1: Python only, never linked by C++), mcap + mcap-ros2-support (the MCAP writer and
-# ROS 2 CDR codec, no ROS install) and matplotlib (the live view).
-py_pkgs=('lcm==1.5.*' 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<1' 'matplotlib>=3.6')
+# ROS 2 CDR codec, no ROS install), matplotlib (the live view), foxglove-sdk (the Foxglove WebSocket
+# bridge) and, for that bridge's test client, websockets and protobuf.
+py_pkgs=('lcm==1.5.*' 'mcap>=1.2,<2' 'mcap-ros2-support>=0.5,<1' 'matplotlib>=3.6' 'foxglove-sdk==0.30.*'
+         'websockets>=15' 'protobuf>=4')
 python_env() {
   local py="$build_dir/pyenv/bin/python"
-  if [ ! -x "$py" ] || ! "$py" -c 'import lcm, mcap, mcap_ros2, matplotlib' 2>/dev/null; then
+  if [ ! -x "$py" ] || ! "$py" -c 'import lcm, mcap, mcap_ros2, matplotlib, foxglove, websockets, google.protobuf' 2>/dev/null; then
     [ -x "$py" ] || python3 -m venv "$build_dir/pyenv"
     "$build_dir/pyenv/bin/pip" install -q --disable-pip-version-check "${py_pkgs[@]}"
   fi

@@ -1,6 +1,7 @@
 # Python tests of the tools that read rgbdvo's LCM output (tools/lcm2mcap.py, tools/mcap_listen.py,
-# tools/live_view.py). They run in the build's venv (build/pyenv, made by `bash tools/dev.sh test`
-# with PyPI's lcm, mcap, mcap-ros2-support and matplotlib). Without the venv or one of its modules
+# tools/live_view.py, tools/foxglove_bridge.py). They run in the build's venv (build/pyenv, made by
+# `bash tools/dev.sh test` with PyPI's lcm, mcap, mcap-ros2-support, matplotlib, foxglove-sdk,
+# websockets and protobuf). Without the venv or one of its modules
 # they skip (exit 77), except under CI (the CI environment variable set), where they fail.
 if(NOT TARGET rgbdvo_lcm)
   return()
