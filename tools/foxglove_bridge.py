@@ -30,6 +30,7 @@ the oldest for a slow one. --wait-client (file:// logs only) replays the log onc
 subscribed, so that a viewer sees it from the start.
 """
 import argparse
+import json
 import os
 import signal
 import sys
@@ -216,6 +217,44 @@ class Subscribed:
             return None if self.last is None else time.monotonic() - self.last
 
 
+def layout(fl):
+    """The Foxglove layout of tools/foxglove_layout.json (foxglove.layouts as fl): the 3D scene in
+    odom, the keypoint counts and frame time over time, the status and the log."""
+    poses = fl.BaseRendererPosesTopicSettings
+    scene = fl.ThreeDeePanel(title="rgbdvo: trajectory (odom)", config=fl.ThreeDeeConfig(
+        follow_tf=ODOM_FRAME, fixed_frame=ODOM_FRAME, follow_mode="follow-none",
+        layers={"grid": fl.BaseRendererGridLayerSettings(size=4, divisions=40)},
+        topics={"/rgbdvo/trajectory": poses(visible=True, type="line", line_width=0.01, gradient=("#1f77b4", "#1f77b4")),
+                "/rgbdvo/groundtruth": poses(visible=True, type="line", line_width=0.006, gradient=("#7f7f7f", "#7f7f7f")),
+                "/rgbdvo/keyframes": poses(visible=True, type="axis", axis_scale=0.05),
+                "/rgbdvo/camera_pose": fl.BaseRendererPoseTopicSettings(visible=True, type="axis", axis_scale=0.15),
+                "/rgbdvo/pose": fl.BaseRendererPoseTopicSettings(visible=False)}))
+
+    def series(field, label):
+        return fl.PlotSeries(value=f"/rgbdvo/status.{field}", label=label, enabled=True)
+
+    keypoints = fl.PlotPanel(title="keypoints per frame", config=fl.PlotConfig(
+        paths=[series("n_detected", "detected"), series("n_with_depth", "with depth"), series("n_loop2", "survivors")],
+        show_legend=True, x_axis_val="timestamp"))
+    timing = fl.PlotPanel(title="frame time (ms) and keyframes", config=fl.PlotConfig(
+        paths=[series("t_total_ms", "total ms"), series("keyframes", "keyframes"), series("failed", "failed")],
+        show_legend=True, x_axis_val="timestamp"))
+    status = fl.RawMessagesPanel(title="status", config=fl.RawMessagesConfig(topic_path="/rgbdvo/status"))
+    log = fl.LogPanel(title="run, failures, tuning", config=fl.LogConfig(topic_to_render="/rgbdvo/log"))
+    right = fl.SplitContainer(direction="column", items=[
+        fl.SplitItem(content=keypoints), fl.SplitItem(content=timing), fl.SplitItem(content=status),
+        fl.SplitItem(content=log)])
+    return fl.Layout(content=fl.SplitContainer(direction="row", items=[
+        fl.SplitItem(proportion=3, content=scene), fl.SplitItem(proportion=2, content=right)]))
+
+
+def write_layout(path):
+    import foxglove.layouts
+    with open(path, "w") as f:
+        f.write(json.dumps(json.loads(layout(foxglove.layouts).to_json()), indent=1) + "\n")
+    return 0
+
+
 def parse_args():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--lcm", default="udpm://239.255.76.67:7667?ttl=0",
@@ -233,6 +272,7 @@ def parse_args():
     ap.add_argument("--count", type=int, default=0, help="stop after N odometry messages")
     ap.add_argument("--duration", type=float, default=0, help="stop after S seconds")
     ap.add_argument("--types", default=default_types_dir(), help="folder holding the lcm-gen --python package rgbdvo/")
+    ap.add_argument("--write-layout", metavar="FILE", help="write the Foxglove layout (tools/foxglove_layout.json) and exit")
     args = ap.parse_args()
     if args.lcm.startswith("memq://"):
         ap.error("memq:// is in-process only; use udpm://... or file://LOG?mode=r")
@@ -267,6 +307,8 @@ def main():
     except ImportError as e:
         sys.exit(f"{PROG}: {e.name} is missing: pip install 'lcm==1.5.*' 'foxglove-sdk==0.30.*' (bash tools/dev.sh "
                  "test makes build/pyenv with them)")
+    if args.write_layout:
+        return write_layout(args.write_layout)
     if args.lcm.startswith("file://"):
         log = args.lcm[len("file://"):].split("?", 1)[0]
         if "mode=w" not in args.lcm and not os.path.isfile(log):

@@ -246,6 +246,21 @@ class RunLogBridge(unittest.TestCase):
         self.assertEqual([m.message.split(":")[0] for m in logs], [f"rgbdvo {info[0]['version']} started"])
 
 
+    def test_layout_file_is_current_and_names_served_topics(self):
+        path = os.path.join(self.tmp.name, "layout.json")
+        r = run([sys.executable, os.path.join(TOOLS, "foxglove_bridge.py"), "--write-layout", path])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(path) as a, open(os.path.join(TOOLS, "foxglove_layout.json")) as b:
+            self.assertEqual(a.read(), b.read(), "tools/foxglove_layout.json: rewrite it with --write-layout")
+        with open(path) as f:
+            text = f.read()
+        served = {c["topic"] for c in self.s.channels.values()}
+        import re
+        named = {m.split(".")[0] for m in re.findall(r'"(/rgbdvo/[a-z_]+(?:\.[a-z_0-9]+)?)"', text)}
+        self.assertGreater(len(named), 5)
+        self.assertLessEqual(named, served)
+
+
 class TuningAndFailures(unittest.TestCase):
     """A log written here with a failed frame and a tuning event: both arrive as JSON and Log."""
 
