@@ -56,39 +56,29 @@ def protobuf_class(channel):
     return message_factory.GetMessageClass(pool.FindMessageTypeByName(channel["schemaName"]))
 
 
-class Session:
-    """A bridge process on a log and one WebSocket client subscribed to all its channels."""
+class Client:
+    """A WebSocket client that subscribes to every channel the server advertises and keeps the
+    decoded messages by topic."""
 
-    def __init__(self, log, *extra, speed="0", idle_s=4.0):
-        self.proc = subprocess.Popen(
-            [sys.executable, os.path.join(TOOLS, "foxglove_bridge.py"), "--lcm", f"file://{log}?mode=r&speed={speed}",
-             "--port", "0", "--wait-client", "60", "--types", ARGS.types, *extra],
-            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stdout.readline()
-        if not line.startswith("serving ws://127.0.0.1:"):
-            self.proc.kill()
-            raise AssertionError(f"bridge did not start: {line!r} {self.proc.stderr.read()}")
-        self.url = line.split()[1]
+    def __init__(self, url):
+        self.url = url
         self.info, self.channels, self.by_topic, self.other = None, {}, {}, []
-        try:
-            self.receive(idle_s)
-        finally:
-            self.proc.send_signal(signal.SIGTERM)
-            out, err = self.proc.communicate(timeout=60)
-            self.stdout, self.stderr = line + out, err
+        self.subprotocol = None
 
-    def receive(self, idle_s):
+    def receive(self, idle_s, until=None, subscribed=None):
+        """Until idle_s without a message after subscribing, until(self) is true, or 120 s;
+        subscribed() is called once the subscription is sent."""
         from websockets.sync.client import connect
         with connect(self.url, subprotocols=[SUBPROTOCOL], proxy=None, max_size=None, open_timeout=30) as ws:
             self.subprotocol = ws.subprotocol
             decoders, subs = {}, {}
             t0 = time.monotonic()
-            while time.monotonic() - t0 < 120:
+            while time.monotonic() - t0 < 120 and not (until and until(self)):
                 try:
                     data = ws.recv(timeout=idle_s)
                 except TimeoutError:
                     if subs:
-                        break  # subscribed, and the replay has gone quiet
+                        break  # subscribed, and the stream has gone quiet
                     continue
                 if isinstance(data, str):
                     m = json.loads(data)
@@ -102,6 +92,8 @@ class Session:
                             subs[len(subs) + 1] = c["id"]
                             new.append({"id": len(subs), "channelId": c["id"]})
                         ws.send(json.dumps({"op": "subscribe", "subscriptions": new}))
+                        if subscribed:
+                            subscribed()
                     else:
                         self.other.append(m)
                     continue
@@ -119,6 +111,27 @@ class Session:
 
     def topic(self, name):
         return [m for _t, m in self.by_topic.get(name, [])]
+
+
+class Session(Client):
+    """A bridge process on a log and one client subscribed to all its channels."""
+
+    def __init__(self, log, *extra, speed="0", idle_s=4.0):
+        proc = subprocess.Popen(
+            [sys.executable, os.path.join(TOOLS, "foxglove_bridge.py"), "--lcm", f"file://{log}?mode=r&speed={speed}",
+             "--port", "0", "--wait-client", "60", "--types", ARGS.types, *extra],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = proc.stdout.readline()
+        if not line.startswith("serving ws://127.0.0.1:"):
+            proc.kill()
+            raise AssertionError(f"bridge did not start: {line!r} {proc.stderr.read()}")
+        super().__init__(line.split()[1])
+        try:
+            self.receive(idle_s)
+        finally:
+            proc.send_signal(signal.SIGTERM)
+            out, err = proc.communicate(timeout=60)
+            self.stdout, self.stderr = line + out, err
 
 
 def xyzw(q):
@@ -339,6 +352,92 @@ class NeverWaits(unittest.TestCase):
             self.assertIn(f"summary: frames={n} ", out)
 
 
+# Run only as `unshare -rn bash SCRIPT` (below): udpm stays inside that private network
+# namespace, on its loopback with the multicast route; set -e stops it if the route fails.
+LIVE_SCRIPT = r"""
+set -e
+ip link set lo up && ip route add 224.0.0.0/4 dev lo
+URL='udpm://239.255.76.67:7667?ttl=0'
+cd "$D"
+"$PY" "$TOOLS/foxglove_bridge.py" --lcm "$URL" --port 0 --types "$TYPES" > bridge.out 2> bridge.err &
+b=$!
+for i in $(seq 600); do grep -q serving bridge.out && break; sleep 0.1; done
+WS=$(head -1 bridge.out | cut -d' ' -f2)
+"$PY" "$TEST" --client "$WS" client.json 30 > client.out 2> client.err &
+c=$!
+# A second client, stopped (SIGSTOP) during the whole run: neither the bridge nor the run waits for it.
+"$PY" "$TEST" --client "$WS" stopped.json 100000 > stopped.out 2>&1 &
+s=$!
+for i in $(seq 600); do grep -q subscribed client.out && grep -q subscribed stopped.out && break; sleep 0.1; done
+grep -q subscribed client.out && grep -q subscribed stopped.out  # (set -e) a client that never subscribed fails here
+kill -STOP $s
+sleep 1
+"$RGBDVO" run --source synth:textured --frames 30 --trajectory traj.txt --lcm "$URL" > run.out 2>&1
+wait $c
+kill -CONT $s; kill -TERM $s; wait $s || true
+kill -TERM $b; wait $b
+"""
+
+
+def client_main(url, out, n_status):
+    """--client URL OUT N: subscribe to everything, print 'subscribed', stop after N status
+    messages (or 120 s), write the poses and status seqs received as JSON."""
+    c = Client(url)
+    c.receive(60, until=lambda c: len(c.topic("/rgbdvo/status")) >= int(n_status),
+              subscribed=lambda: print("subscribed", flush=True))
+    poses = [[m.timestamp.seconds, m.timestamp.nanos, *pose_tuple(m.pose)[0], *pose_tuple(m.pose)[1]]
+             for m in c.topic("/rgbdvo/pose")]
+    tf = [m.transforms[1] for m in c.topic("/tf") if len(m.transforms) == 2]
+    T_bc = [[tf[0].translation.x, tf[0].translation.y, tf[0].translation.z], list(xyzw(tf[0].rotation))] if tf else None
+    with open(out, "w") as f:
+        json.dump({"subprotocol": c.subprotocol, "poses": poses, "info": len(c.topic("/rgbdvo/info")), "T_bc": T_bc,
+                   "status_seq": [m["seq"] for m in c.topic("/rgbdvo/status")]}, f)
+    return 0
+
+
+class LiveUdpmBridge(unittest.TestCase):
+    """During a run over udpm (in a private network namespace): a client of the bridge gets every
+    frame's pose, and a stopped client makes neither the run nor the bridge wait."""
+
+    def test_live_run(self):
+        import shutil
+        if shutil.which("unshare") is None or run(["unshare", "-rn", "sh", "-c",
+                                                   "ip link set lo up && ip route add 224.0.0.0/4 dev lo"]).returncode:
+            self.skipTest("`unshare -rn` is unavailable here (the file:// tests cover the messages)")
+        with tempfile.TemporaryDirectory(prefix="rgbdvo_fox_") as d:
+            script = os.path.join(d, "live.sh")
+            with open(script, "w") as f:
+                f.write(LIVE_SCRIPT)
+            env = dict(os.environ, D=d, PY=sys.executable, TOOLS=TOOLS, TYPES=os.path.abspath(ARGS.types),
+                       RGBDVO=os.path.abspath(ARGS.rgbdvo), TEST=os.path.abspath(__file__))
+            r = subprocess.run(["timeout", "240", "unshare", "-rn", "bash", script], capture_output=True, text=True,
+                               env=env)
+
+            def cat(n):
+                p = os.path.join(d, n)
+                if not os.path.exists(p):
+                    return f"({n}: absent)"
+                with open(p) as f:
+                    return f.read()
+            self.assertEqual(r.returncode, 0, r.stderr + cat("run.out") + cat("bridge.err") + cat("client.err"))
+            out = cat("run.out")
+            self.assertIn("30 processed of 30 captured; 0 failed; 0 dropped", out)
+            self.assertRegex(out, r"messages published to udpm://\S+ \(0 dropped")
+            with open(os.path.join(d, "client.json")) as f:
+                got = json.load(f)
+            want = read_tum(os.path.join(d, "traj.txt"))
+            self.assertEqual(got["status_seq"], list(range(30)))
+            self.assertEqual(got["info"], 1)
+            self.assertEqual(len(got["poses"]), 30)
+            from lcm2mcap import compose, inverse
+            T_bc = tuple(tuple(v) for v in got["T_bc"])  # /tf's base_link -> camera (checked in RunLogBridge)
+            for i, (p, (t_s, t, q)) in enumerate(zip(got["poses"], want)):
+                self.assertAlmostEqual(p[0] + p[1] * 1e-9, t_s, delta=1e-6)
+                cam = compose(compose(inverse(T_bc), (p[2:5], p[5:9])), T_bc)
+                assert_pose_close(self, cam[0], cam[1], t, q, f"live frame {i}")
+            self.assertIn("summary: frames=30 ", cat("bridge.out"))
+
+
 class TumRunBridge(unittest.TestCase):
     """The same chain on the shared real frames (fr1_desk_9f) with their ground truth, skipped when absent."""
 
@@ -370,6 +469,8 @@ class TumRunBridge(unittest.TestCase):
 
 
 if __name__ == "__main__":
+    if len(sys.argv) == 5 and sys.argv[1] == "--client":
+        sys.exit(client_main(*sys.argv[2:]))
     ap = argparse.ArgumentParser()
     ap.add_argument("--rgbdvo", required=True)
     ap.add_argument("--types", required=True)
