@@ -1,6 +1,7 @@
 #!/usr/bin/env python3
-"""Foxglove live view of an rgbdvo run: subscribes to rgbdvo's LCM messages and serves them on a
-Foxglove WebSocket server (foxglove-sdk), for the Foxglove app or web app at ws://127.0.0.1:8765.
+"""Foxglove live view of an rgbdvo run: its LCM messages on a Foxglove WebSocket server (foxglove-sdk).
+
+Open ws://127.0.0.1:8765 in the Foxglove app or web app (Open connection, Foxglove WebSocket).
 
     build/pyenv/bin/python tools/foxglove_bridge.py --groundtruth DIR/groundtruth.txt &   # before the run
     rgbdvo run --source tum:DIR --lcm 'udpm://239.255.76.67:7667?ttl=0'
