@@ -156,7 +156,9 @@ install(FILES ${PROJECT_SOURCE_DIR}/config/manual.yaml ${PROJECT_SOURCE_DIR}/con
   DESTINATION ${RGBDVO_DATA_DIR}/config COMPONENT runtime)
 install(PROGRAMS ${PROJECT_SOURCE_DIR}/tools/listen.py ${PROJECT_SOURCE_DIR}/tools/plot_trajectory.py
   ${PROJECT_SOURCE_DIR}/tools/plot_tuning.py ${PROJECT_SOURCE_DIR}/tools/lcm2mcap.py
-  ${PROJECT_SOURCE_DIR}/tools/mcap_listen.py ${PROJECT_SOURCE_DIR}/tools/live_view.py DESTINATION ${RGBDVO_DATA_DIR}/tools COMPONENT runtime)
+  ${PROJECT_SOURCE_DIR}/tools/mcap_listen.py ${PROJECT_SOURCE_DIR}/tools/live_view.py ${PROJECT_SOURCE_DIR}/tools/foxglove_bridge.py
+  DESTINATION ${RGBDVO_DATA_DIR}/tools COMPONENT runtime)
+install(FILES ${PROJECT_SOURCE_DIR}/tools/foxglove_layout.json DESTINATION ${RGBDVO_DATA_DIR}/tools COMPONENT runtime)
 install(FILES ${PROJECT_SOURCE_DIR}/README.md ${PROJECT_SOURCE_DIR}/CHANGELOG.md ${PROJECT_SOURCE_DIR}/LICENSE
   DESTINATION ${CMAKE_INSTALL_DOCDIR} COMPONENT runtime)
 install(FILES ${PROJECT_SOURCE_DIR}/lcm/README.md DESTINATION ${CMAKE_INSTALL_DOCDIR} RENAME README_lcm.md COMPONENT runtime)
