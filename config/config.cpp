@@ -62,10 +62,15 @@ void refuseDuplicateKeys(const std::string& path, const YAML::Node& n, int depth
 // it once per reference: ten levels of nine aliases each (a 442-byte file) are 9^10 visits,
 // minutes of work before any error. Settings files have no use for aliases, so the event parser
 // (linear in the text) stops at the first one, naming its line.
+//
+// It also keeps each document's start: yaml-cpp 0.7 does not consume a stray flow indicator at
+// block level (a file ",a 1"), so HandleNextDocument reports a new, empty document at the same
+// place for ever (jbeder/yaml-cpp#1040); loadFile stops when a document starts where the last did.
 class AliasRefuser : public YAML::EventHandler {
  public:
   explicit AliasRefuser(const std::string& path) : path_(path) {}
-  void OnDocumentStart(const YAML::Mark&) override {}
+  void OnDocumentStart(const YAML::Mark& mark) override { document_start_ = mark; }
+  const YAML::Mark& documentStart() const { return document_start_; }
   void OnDocumentEnd() override {}
   void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
   void OnAlias(const YAML::Mark& mark, YAML::anchor_t) override {
@@ -80,6 +85,7 @@ class AliasRefuser : public YAML::EventHandler {
 
  private:
   const std::string& path_;
+  YAML::Mark document_start_;
 };
 
 YAML::Node loadFile(const std::string& path) {
@@ -101,8 +107,14 @@ YAML::Node loadFile(const std::string& path) {
     {
       std::istringstream in_text(text);
       YAML::Parser parser(in_text);
+      YAML::Mark previous_start;
       AliasRefuser refuser(path);
-      while (parser.HandleNextDocument(refuser)) {
+      for (int documents = 0; parser.HandleNextDocument(refuser); ++documents) {
+        const YAML::Mark start = refuser.documentStart();
+        if (documents > 0 && start.pos == previous_start.pos)
+          throw ConfigError(path + ":" + std::to_string(start.line + 1) + ":" + std::to_string(start.column + 1) +
+                            ": not valid YAML: the parser cannot read past this point (a stray ',', ']' or '}'?)");
+        previous_start = start;
       }
     }
     root = YAML::Load(text);

@@ -345,6 +345,27 @@ TEST_CASE("A YAML alias bomb is refused at once, naming its line", "[safety][con
   CHECK_THROWS_WITH(loadRunConfig((dir / "bomb.yaml").string()), Catch::Contains("YAML alias"));
 }
 
+TEST_CASE("A stray flow indicator, which yaml-cpp 0.7 reads as endless empty documents, is refused", "[safety][config]") {
+  const auto dir = tempDir("safety_stray");
+  writeSmallTumFolder(dir / "tum", 3);
+  // The fuzzer's ",a 1": the event parser reports an empty document at the same place for ever.
+  for (const std::string& text : {std::string(",a 1\n"), std::string(",\n"), std::string("a: 1\n]\n")}) {
+    writeFile(dir / "stray.yaml", text);
+    const Cmd c = shell(exe() + " run --quiet --params " + (dir / "stray.yaml").string() + " --source tum:" +
+                            (dir / "tum").string() + " --trajectory " + (dir / "t.txt").string(),
+                        60);
+    INFO(text << " -> rc " << c.rc << ": " << c.out);
+    CHECK(c.rc == 2);
+    CHECK(c.out.find("stray.yaml:") != std::string::npos);
+  }
+  writeFile(dir / "stray.yaml", ",a 1\n");
+  CHECK_THROWS_WITH(loadParamsFile((dir / "stray.yaml").string()), Catch::Contains("stray.yaml:1:1: not valid YAML: the parser cannot read past"));
+  CHECK_THROWS_WITH(loadRunConfig((dir / "stray.yaml").string()), Catch::Contains("not valid YAML"));
+  // Documents after the first still load as before (the first is read).
+  writeFile(dir / "two.yaml", "tau_a: 0.002\n---\ntau_a: 0.003\n");
+  CHECK(loadParamsFile((dir / "two.yaml").string()).tau_a == 0.002);
+}
+
 // ------------------------------------------------------------------------------ settings
 
 namespace {
