@@ -1,5 +1,6 @@
 #include "tuner/online_tuner.hpp"
 
+#include "tuner/job_outcome.hpp"
 #include "tuner/pso.hpp"
 
 #include <algorithm>
@@ -420,6 +421,23 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
       t->counters_.hook_total_cpu_ms += cpu;
     }
   } timer{this, now, cpu0};
+  WindowFrame wf = windowFrame(r, std::move(detection), frame, in_force);
+  prewarm(wf);
+  if (wf.detection) prev_frame_ = wf;
+  window_.push(std::move(wf));
+
+  latest_utime_.store(r.utime);
+  std::unique_lock<std::mutex> lk(mu_);
+  noteFrameLocked(r, in_force, now);
+  bool restore = false;
+  if (!takesTriggerLocked(r, in_force, &restore)) return;
+  Job job = makeJobLocked(r, in_force, now, restore);
+  lk.unlock();
+  launch(std::move(job), lk);
+}
+
+WindowFrame OnlineTuner::windowFrame(const FrameResult& r, std::shared_ptr<const FrameFeatures> detection,
+                                     const Frame& frame, const VoParams& in_force) const {
   WindowFrame wf;
   wf.seq = r.seq;
   wf.utime = r.utime;
@@ -431,70 +449,78 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
   wf.status = r.status;
   wf.survivors = r.survivors();
   wf.params_version = r.params_version;
-  if (opt_.prewarm_tables && wf.detection && prev_frame_.detection && !running_.load() && !shut_.load() &&
-      job_pool_->queued() == 0 && wf.akaze == prev_frame_.akaze) {
-    // Copies of two shared pointers and a few numbers; the table is built on the tuner's thread.
-    auto a = prev_frame_.detection, b = wf.detection;
-    const uint64_t sa = prev_frame_.seq, sb = wf.seq;
-    const AkazeKey key = wf.akaze;
-    const int cap = opt_.fitness.max_keypoints;
-    auto cache = table_cache_;
-    const int nice = opt_.nice, cpu = opt_.cpu;
-    job_pool_->trySubmit([this, a, b, sa, sb, key, cap, cache, nice, cpu] {
-      lowerThreadPriority(nice, cpu);
-      if (cancel_.load() || cache->find(sa, sb, key, cap)) return;
-      auto t = std::make_shared<const DistanceTable>(*strongest(a, cap), *strongest(b, cap));
-      cache->put(sa, sb, key, cap, std::move(t));
-      std::lock_guard<std::mutex> lk(mu_);
-      ++counters_.prewarmed;
-    });
-  }
-  if (wf.detection) prev_frame_ = wf;
-  window_.push(std::move(wf));
+  return wf;
+}
 
-  latest_utime_.store(r.utime);
-  std::unique_lock<std::mutex> lk(mu_);
+void OnlineTuner::prewarm(const WindowFrame& wf) {
+  if (!(opt_.prewarm_tables && wf.detection && prev_frame_.detection && !running_.load() && !shut_.load() &&
+        job_pool_->queued() == 0 && wf.akaze == prev_frame_.akaze))
+    return;
+  // Copies of two shared pointers and a few numbers; the table is built on the tuner's thread.
+  auto a = prev_frame_.detection, b = wf.detection;
+  const uint64_t sa = prev_frame_.seq, sb = wf.seq;
+  const AkazeKey key = wf.akaze;
+  const int cap = opt_.fitness.max_keypoints;
+  auto cache = table_cache_;
+  const int nice = opt_.nice, cpu = opt_.cpu;
+  job_pool_->trySubmit([this, a, b, sa, sb, key, cap, cache, nice, cpu] {
+    lowerThreadPriority(nice, cpu);
+    if (cancel_.load() || cache->find(sa, sb, key, cap)) return;
+    auto t = std::make_shared<const DistanceTable>(*strongest(a, cap), *strongest(b, cap));
+    cache->put(sa, sb, key, cap, std::move(t));
+    std::lock_guard<std::mutex> lk(mu_);
+    ++counters_.prewarmed;
+  });
+}
+
+void OnlineTuner::noteFrameLocked(const FrameResult& r, const VoParams& in_force, Clock::time_point now) {
   ++counters_.frames;
   if (recent_frame_ms_.size() < 30) recent_frame_ms_.push_back(r.times.total);
   else recent_frame_ms_[recent_pos_++ % 30] = r.times.total;
-  if (r.params_version != last_version_) {
-    last_version_ = r.params_version;
-    versions_.emplace(r.params_version, std::make_pair(r.seq, in_force));
-    // The swap happened just before this frame started: frame start ~ now - its processing time.
-    // A running job's first hand-over (an early best), or a finished job's.
-    if (awaiting_ && awaiting_->applied_ms < 0 && r.params_version > awaiting_->base_version)
-      awaiting_->applied_ms = msBetween(awaiting_->trigger_time, now - fromMs(r.times.total));
-    for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
-      if (it->applied && it->trigger_to_applied_ms < 0 && r.params_version > it->base_version) {
-        it->trigger_to_applied_ms = msBetween(it->trigger_time, now - fromMs(r.times.total));
-        break;
-      }
+  if (r.params_version == last_version_) return;
+  last_version_ = r.params_version;
+  versions_.emplace(r.params_version, std::make_pair(r.seq, in_force));
+  // The swap happened just before this frame started: frame start ~ now - its processing time.
+  // A running job's first hand-over (an early best), or a finished job's.
+  if (awaiting_ && awaiting_->applied_ms < 0 && r.params_version > awaiting_->base_version)
+    awaiting_->applied_ms = msBetween(awaiting_->trigger_time, now - fromMs(r.times.total));
+  for (auto it = jobs_.rbegin(); it != jobs_.rend(); ++it) {
+    if (it->applied && it->trigger_to_applied_ms < 0 && r.params_version > it->base_version) {
+      it->trigger_to_applied_ms = msBetween(it->trigger_time, now - fromMs(r.times.total));
+      break;
     }
   }
+}
+
+bool OnlineTuner::takesTriggerLocked(const FrameResult& r, const VoParams& in_force, bool* restore) {
   if (shut_.load() || r.status == VoStatus::kFirstFrame || r.status == VoStatus::kBadFrame ||
       r.status == VoStatus::kRepeatedFrame)
-    return;
+    return false;
   rich_streak_.store(r.survivors() >= opt_.trigger_survivors ? rich_streak_.load() + 1 : 0);
   high_streak_ = r.survivors() >= opt_.restore_survivors ? high_streak_ + 1 : 0;
-  bool restore = false;
   if (r.survivors() >= opt_.trigger_survivors) {
     // Plenty of survivors for a whole window with parameters the tuner changed: check whether
     // the off-line best would do again (a one-candidate job).
     if (!opt_.restore || high_streak_ < opt_.restore_frames || running_.load() ||
         sameOnDims(*restore_space_, in_force, offline_best_))
-      return;
-    restore = true;
-  } else {
-    ++counters_.triggers;
-    if (running_.load()) {
-      ++counters_.skipped_busy;
-      return;
-    }
-    if (r.utime < cooldown_until_utime_) {
-      ++counters_.skipped_cooldown;
-      return;
-    }
+      return false;
+    *restore = true;
+    return true;
   }
+  ++counters_.triggers;
+  if (running_.load()) {
+    ++counters_.skipped_busy;
+    return false;
+  }
+  if (r.utime < cooldown_until_utime_) {
+    ++counters_.skipped_cooldown;
+    return false;
+  }
+  return true;
+}
+
+OnlineTuner::Job OnlineTuner::makeJobLocked(const FrameResult& r, const VoParams& in_force, Clock::time_point now,
+                                            bool restore) const {
   Job job;
   job.id = next_job_id_;
   job.trigger_seq = r.seq;
@@ -511,7 +537,11 @@ void OnlineTuner::onFrame(const FrameResult& r, std::shared_ptr<const FrameFeatu
     std::nth_element(v.begin(), v.begin() + static_cast<long>(k), v.end());
     job.reserve_ms = v[k];
   }
-  lk.unlock();
+  return job;
+}
+
+void OnlineTuner::launch(Job job, std::unique_lock<std::mutex>& lk) {
+  const bool restore = job.restore;
   job.window = window_.snapshot();
   if (!restore) {
     // A tuning job scores the frames the live VO detected (keyframes, and the frames whose flow
@@ -563,6 +593,20 @@ TuningEvent OnlineTuner::eventBase(const Job& job, TuningEvent::Kind kind, const
   return e;
 }
 
+// The state a tuning job's search shares with its callbacks (scoring threads and the PSO loop).
+struct OnlineTuner::SearchState {
+  const Job& job;
+  JobRecord& rec;
+  const SearchSpace& space;
+  double f_before;        // fitness of the parameters in force
+  WindowScore s_before;   // their score
+  std::function<bool()> passed;  // the shortage passed: frames since the trigger are rich again
+  double published_best;  // the best a NEW_BEST event has reported
+  std::optional<VoParams> early_theta;  // handed over during the search
+  std::mutex early_mu;    // the hand-over state above, shared with the scoring threads
+  int scored = 0;         // candidates scored so far
+};
+
 void OnlineTuner::runJob(const Job& job) {
   lowerThreadPriority(opt_.nice, opt_.cpu);
   const int now_active = ++active_jobs_;
@@ -575,7 +619,27 @@ void OnlineTuner::runJob(const Job& job) {
   // Leave room for the swap: the VO applies the set before its next frame, and the "applied"
   // clock stops when that frame starts, so the search must end one frame time early.
   const auto search_end = hard_end - fromMs(job.reserve_ms + 2.0);
+  JobRecord rec = startRecord(job, t_start);
+  publishStarted(job);
 
+  std::optional<VoParams> to_apply;
+  try {
+    if (opt_.job_probe) opt_.job_probe(job.id);
+    if (cancel_.load()) throw std::runtime_error("shutdown: job stopped before it started, nothing applied");
+    to_apply = job.restore ? runRestore(job, rec) : runSearch(job, rec, search_end);
+  } catch (const std::exception& e) {
+    rec.aborted = true;
+    rec.message = e.what();
+  } catch (...) {
+    rec.aborted = true;
+    rec.message = "unknown exception";
+  }
+  rec.duration_ms = msBetween(job.trigger_time, Clock::now());
+  if (rec.aborted) abortJob(job, std::move(rec));
+  else finishJob(job, std::move(rec), to_apply);
+}
+
+JobRecord OnlineTuner::startRecord(const Job& job, Clock::time_point t_start) const {
   JobRecord rec;
   rec.job_id = job.id;
   rec.trigger_seq = job.trigger_seq;
@@ -586,231 +650,261 @@ void OnlineTuner::runJob(const Job& job) {
   rec.theta_old = rec.theta_new = job.in_force;
   rec.base_version = job.version;
   rec.trigger_time = job.trigger_time;
-
   rec.restore = job.restore;
+  return rec;
+}
+
+void OnlineTuner::publishStarted(const Job& job) {
   TuningEvent started = eventBase(job, TuningEvent::Kind::kStarted, job.in_force);
   started.message = job.restore ? "restore check: " + std::to_string(opt_.restore_frames) + " frames with at least " +
                                       std::to_string(opt_.restore_survivors) + " survivors"
                                 : "trigger: " + std::to_string(job.window.empty() ? 0 : job.window.back().survivors) +
                                       " survivors < " + std::to_string(opt_.trigger_survivors);
   publish_(started);
+}
 
+std::optional<VoParams> OnlineTuner::runRestore(const Job& job, JobRecord& rec) {
+  // One candidate: the off-line best on the searched dimensions, over the rich frames that
+  // launched the check (the window's last restore_frames).
+  const size_t k = std::min(job.window.size(), static_cast<size_t>(opt_.restore_frames));
+  WindowEvaluator ev(std::vector<WindowFrame>(job.window.end() - static_cast<long>(k), job.window.end()), camera_,
+                     opt_.fitness, table_cache_);
+  const SearchSpace space = searchSpace(ev.floorTau());
+  const VoParams cand = space.apply(job.in_force, space.fromParams(offline_best_));
+  const auto tb = Clock::now();
+  const WindowScore now_s = ev.score(job.in_force);
+  const WindowScore off_s = ev.score(cand);
+  rec.before_eval_ms = msBetween(tb, Clock::now());
+  rec.evaluations = 2;
+  rec.fitness_before = now_s.fitness;
+  rec.fitness_after = now_s.fitness;
+  rec.survivors_before = rec.survivors_after = now_s.mean_survivors;
+  std::ostringstream msg;
+  msg.precision(3);
   std::optional<VoParams> to_apply;
+  if (restoreApplies(off_s.fitness, off_s.shortfall_all, opt_.restore_max_shortfall, opt_.apply)) {
+    to_apply = cand;
+    rec.theta_new = cand;
+    rec.fitness_after = off_s.fitness;
+    rec.survivors_after = off_s.mean_survivors;
+    msg << "restored the off-line parameters (their survivor shortfall over the window " << off_s.shortfall_all
+        << " <= " << opt_.restore_max_shortfall << ")";
+  } else {
+    msg << "kept the parameters in force (the off-line ones would fall short: shortfall " << off_s.shortfall_all
+        << " > " << opt_.restore_max_shortfall << (opt_.apply ? "" : "; dry run") << ")";
+  }
+  rec.message = msg.str();
+  return to_apply;
+}
+
+ApplyRule OnlineTuner::applyRule() const {
+  ApplyRule rule;
+  rule.min_gain = opt_.min_gain;
+  rule.min_shortfall_gain = opt_.min_shortfall_gain;
+  rule.self_supervised = opt_.fitness.kind == WindowFitness::kSelfSupervised;
+  return rule;
+}
+
+std::optional<VoParams> OnlineTuner::runSearch(const Job& job, JobRecord& rec, Clock::time_point search_end) {
+  WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
+  const SearchSpace space = searchSpace(ev.floorTau());
+  // fitness_before: the parameters in force; this also builds the consecutive distance tables.
+  const auto tb = Clock::now();
+  double f_before = kInf;
+  WindowScore s_before;
   try {
-    if (opt_.job_probe) opt_.job_probe(job.id);
-    if (cancel_.load()) throw std::runtime_error("shutdown: job stopped before it started, nothing applied");
-    if (job.restore) {
-      // One candidate: the off-line best on the searched dimensions, over the rich frames that
-      // launched the check (the window's last restore_frames).
-      const size_t k = std::min(job.window.size(), static_cast<size_t>(opt_.restore_frames));
-      WindowEvaluator ev(std::vector<WindowFrame>(job.window.end() - static_cast<long>(k), job.window.end()), camera_,
-                         opt_.fitness, table_cache_);
-      const SearchSpace space = searchSpace(ev.floorTau());
-      const VoParams cand = space.apply(job.in_force, space.fromParams(offline_best_));
-      const auto tb = Clock::now();
-      const WindowScore now_s = ev.score(job.in_force);
-      const WindowScore off_s = ev.score(cand);
-      rec.before_eval_ms = msBetween(tb, Clock::now());
-      rec.evaluations = 2;
-      rec.fitness_before = now_s.fitness;
-      rec.fitness_after = now_s.fitness;
-      rec.survivors_before = rec.survivors_after = now_s.mean_survivors;
-      std::ostringstream msg;
-      msg.precision(3);
-      if (std::isfinite(off_s.fitness) && off_s.shortfall_all <= opt_.restore_max_shortfall && opt_.apply) {
-        to_apply = cand;
-        rec.theta_new = cand;
-        rec.fitness_after = off_s.fitness;
-        rec.survivors_after = off_s.mean_survivors;
-        msg << "restored the off-line parameters (their survivor shortfall over the window " << off_s.shortfall_all
-            << " <= " << opt_.restore_max_shortfall << ")";
-      } else {
-        msg << "kept the parameters in force (the off-line ones would fall short: shortfall " << off_s.shortfall_all
-            << " > " << opt_.restore_max_shortfall << (opt_.apply ? "" : "; dry run") << ")";
-      }
-      rec.message = msg.str();
-    } else {
-    WindowEvaluator ev(job.window, camera_, opt_.fitness, table_cache_);
-    const SearchSpace space = searchSpace(ev.floorTau());
-    const VoParams base = job.in_force;
-
-    // fitness_before: the parameters in force; this also builds the consecutive distance tables.
-    const auto tb = Clock::now();
-    double f_before = kInf;
-    WindowScore s_before;
-    try {
-      s_before = ev.score(job.in_force);
-      f_before = s_before.fitness;
-    } catch (const std::exception& e) {
-      s_before.error = e.what();
-    }
-    rec.before_eval_ms = msBetween(tb, Clock::now());
-    rec.fitness_before = f_before;
-    rec.survivors_before = s_before.mean_survivors;
-
-    // The slowest detection of a window frame: the live one, or the job's own for frames the live VO
-    // tracked by optical flow.
-    const WindowEvaluator::Stats st0 = ev.stats();
-    double detect_ms = st0.detections > 0 ? st0.detect_ms / static_cast<double>(st0.detections) : 0.0;
-    for (const auto& f : job.window)
-      if (f.detection) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
-    // First guess of a candidate's time: the scoring above without the tables it built (later
-    // candidates reuse them), with a margin; replaced by measured times after the first candidate.
-    const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
-    // The shortage passed: frames since the trigger (the trigger frame reset the streak) are rich again.
-    auto passed = [this] { return opt_.passed_frames > 0 && rich_streak_.load() >= opt_.passed_frames; };
-    JobObjective objective(ev, space, base, eval_pool_.get(), search_end, cancel_, passed, first_estimate_ms, detect_ms,
-                           opt_.nice, opt_.cpu);
-
-    PsoOptions pso;
-    pso.particles = opt_.particles;
-    pso.common.max_iterations = opt_.iterations;
-    pso.common.stall_iterations = opt_.stall_iterations;
-    pso.common.seed = opt_.seed + static_cast<uint64_t>(job.id);
-    pso.common.seeds = buildSeeds(space, job.in_force, f_before);
-    const double left_s = std::chrono::duration<double>(search_end - Clock::now()).count();
-    pso.common.budget.max_seconds = std::max(1e-6, left_s);
-    for (const auto& sd : pso.common.seeds) rec.seeds_reused += sd.fitness.has_value();
-    double published_best = f_before;
-    std::optional<VoParams> early_theta;  // handed over during the search
-    std::mutex early_mu;                  // the hand-over state above, shared with the scoring threads
-    int scored = 0;                       // candidates scored so far
-    // The apply rule: beat the parameters in force by min_gain and, for the self-supervised
-    // fitness, recover keypoints on the demanding frames (shortfall down by min_shortfall_gain).
-    auto passesApplyRule = [this](double best, const WindowScore& best_s, double before, const WindowScore& before_s) {
-      if (!(std::isfinite(best) && best < before - opt_.min_gain)) return false;
-      if (opt_.fitness.kind != WindowFitness::kSelfSupervised || !std::isfinite(before)) return true;
-      return best_s.shortfall <= before_s.shortfall - opt_.min_shortfall_gain;
-    };
-    // Early hand-over: the first candidate that passes the rule goes to the VO as soon as it is
-    // scored, not at the end of its PSO iteration (a slow job may never finish one), while the
-    // shortage is still on (the latest frame short too): a job triggered by a few blurred frames
-    // that the VO has since left behind waits, and ends when the shortage has passed.
-    objective.on_scored = [&](const Eigen::VectorXd& x, const WindowScore& sc) {
-      std::lock_guard<std::mutex> lk(early_mu);
-      ++scored;
-      if (!opt_.apply_early || !opt_.apply || rec.handovers > 0 || cancel_.load() || rich_streak_.load() > 0 ||
-          !passesApplyRule(sc.fitness, sc, f_before, s_before))
-        return;
-      const VoParams theta = space.apply(base, x);
-      if (!validate(theta).empty()) return;
-      early_theta = theta;
-      handOver(job, rec, theta);
-      rec.early_evaluations = scored;
-      published_best = sc.fitness;
-      TuningEvent nb = eventBase(job, TuningEvent::Kind::kNewBest, theta);
-      nb.evaluations = scored;
-      nb.fitness_before = f_before;
-      nb.fitness_after = sc.fitness;
-      nb.message = "candidate " + std::to_string(scored) + "; handed to the VO at once (the search goes on)";
-      publish_(nb);
-    };
-    pso.common.on_iteration = [&](const IterationInfo& info) {
-      std::lock_guard<std::mutex> lk(early_mu);
-      if (info.iteration == 0 && info.population)
-        for (const auto& x : *info.population) rec.initial_swarm.push_back(space.apply(base, x));
-      if (info.best_fitness < published_best) {
-        published_best = info.best_fitness;
-        TuningEvent nb = eventBase(job, TuningEvent::Kind::kNewBest, space.apply(base, info.best_x));
-        nb.evaluations = info.evaluations;
-        nb.fitness_before = f_before;
-        nb.fitness_after = info.best_fitness;
-        nb.message = "iteration " + std::to_string(info.iteration);
-        publish_(nb);
-      }
-      return !cancel_.load() && !passed();
-    };
-    const OptimResult res = optimizePso(space.dims(), objective, pso);
-    const WindowEvaluator::Stats st = ev.stats();
-    rec.evaluations = res.evaluations + 1;  // + fitness_before
-    rec.skipped = objective.skipped();
-    rec.redetections = st.detections;
-    rec.redetect_ms = st.detect_ms;
-    rec.tables_ms = st.tables_ms;
-    rec.tables_built = st.tables;
-    rec.tables_cached = st.cached_tables;
-    if (cancel_.load())
-      throw std::runtime_error(early_theta ? "shutdown: job stopped; the early best handed over stays in force"
-                                           : "shutdown: job stopped, nothing applied");
-
-    const WindowScore best_score = objective.bestScore();
-    rec.passed = passed();
-    const bool better = !rec.passed && passesApplyRule(res.best_fitness, best_score, f_before, s_before);
-    const bool no_recovery = !better && std::isfinite(res.best_fitness) && res.best_fitness < f_before - opt_.min_gain;
-    rec.fitness_after = better ? res.best_fitness : f_before;
-    std::ostringstream msg;
-    msg << toString(res.stop) << ", " << res.iterations << " iterations";
-    if (rec.skipped > 0)
-      msg << ", " << rec.skipped << (rec.passed ? " candidates not started" : " candidates skipped at the deadline");
-    if (better && !opt_.apply) {
-      rec.theta_new = space.apply(base, res.best_x);
-      rec.survivors_after = best_score.mean_survivors;
-      rec.fitness_after = res.best_fitness;
-      msg << "; dry run: best not applied";
-    } else if (better) {
-      const VoParams theta = space.apply(base, res.best_x);
-      if (std::string e = validate(theta); !e.empty()) throw std::runtime_error("best candidate invalid: " + e);
-      rec.theta_new = theta;
-      rec.survivors_after = best_score.mean_survivors;
-      if (early_theta && sameOnDims(space, *early_theta, theta)) {
-        msg << "; applied (handed over early, after " << rec.early_evaluations << " evaluations)";
-      } else {
-        to_apply = theta;
-        msg << (early_theta ? "; applied (an early best after " + std::to_string(rec.early_evaluations) +
-                                  " evaluations, then this final one)"
-                            : std::string("; applied"));
-      }
-    } else if (early_theta) {
-      // The early best passed the rule; the final one did not (or the shortage passed): keep the early one.
-      rec.theta_new = *early_theta;
-      rec.fitness_after = f_before;
-      msg << "; applied the best handed over early (after " << rec.early_evaluations << " evaluations); "
-          << (rec.passed ? "then the shortage passed" : "the final best did not pass the apply rule");
-    } else if (rec.passed) {
-      rec.survivors_after = rec.survivors_before;
-      msg << "; the shortage passed (" << opt_.passed_frames << " frames in a row with at least "
-          << opt_.trigger_survivors << " survivors since the trigger): kept the parameters in force";
-    } else if (no_recovery) {
-      rec.survivors_after = rec.survivors_before;
-      std::ostringstream sf;
-      sf.precision(3);
-      sf << "; kept the parameters in force (best fitness " << res.best_fitness << " < " << f_before
-         << ", but the demanding frames' shortfall " << best_score.shortfall << " vs " << s_before.shortfall
-         << " is no recovery)";
-      msg << sf.str();
-    } else {
-      rec.survivors_after = rec.survivors_before;
-      msg << "; kept the parameters in force (no candidate beat them" << (std::isfinite(f_before) ? "" : ": none scored")
-          << ")";
-      if (!std::isfinite(f_before) && !s_before.error.empty()) msg << ": " << s_before.error;
-    }
-    rec.message = msg.str();
-    }
+    s_before = ev.score(job.in_force);
+    f_before = s_before.fitness;
   } catch (const std::exception& e) {
-    rec.aborted = true;
-    rec.message = e.what();
-  } catch (...) {
-    rec.aborted = true;
-    rec.message = "unknown exception";
+    s_before.error = e.what();
   }
-  rec.duration_ms = msBetween(job.trigger_time, Clock::now());
+  rec.before_eval_ms = msBetween(tb, Clock::now());
+  rec.fitness_before = f_before;
+  rec.survivors_before = s_before.mean_survivors;
 
-  if (rec.aborted) {
-    // An early best already handed over stays in force (the VO may have taken it).
-    const bool handed = rec.handovers > 0;
-    rec.applied = handed;
-    if (handed) rec.expected_version = rec.base_version + rec.handovers - rec.handovers_replaced;
-    TuningEvent ab = eventBase(job, TuningEvent::Kind::kAborted, handed ? rec.theta_new : job.in_force);
-    ab.evaluations = rec.evaluations;
-    ab.fitness_before = rec.fitness_before;
-    ab.fitness_after = rec.fitness_before;
-    ab.message = rec.message;
-    if (handed) ab.params_version = rec.expected_version;
-    storeRecord(std::move(rec));
-    publish_(ab);
-    endJob();
+  // The slowest detection of a window frame: the live one, or the job's own for frames the live VO
+  // tracked by optical flow.
+  const WindowEvaluator::Stats st0 = ev.stats();
+  double detect_ms = st0.detections > 0 ? st0.detect_ms / static_cast<double>(st0.detections) : 0.0;
+  for (const auto& f : job.window)
+    if (f.detection) detect_ms = std::max(detect_ms, f.detection->detect_ms + f.detection->depth_ms);
+  // First guess of a candidate's time: the scoring above without the tables it built (later
+  // candidates reuse them), with a margin; replaced by measured times after the first candidate.
+  const double first_estimate_ms = 1.5 * std::max(1.0, rec.before_eval_ms - st0.tables_ms - st0.detect_ms);
+  // The shortage passed: frames since the trigger (the trigger frame reset the streak) are rich again.
+  auto passed = [this] { return opt_.passed_frames > 0 && rich_streak_.load() >= opt_.passed_frames; };
+  JobObjective objective(ev, space, job.in_force, eval_pool_.get(), search_end, cancel_, passed, first_estimate_ms,
+                         detect_ms, opt_.nice, opt_.cpu);
+  PsoOptions pso = psoOptions(job, space, f_before, search_end);
+  for (const auto& sd : pso.common.seeds) rec.seeds_reused += sd.fitness.has_value();
+  SearchState st{job, rec, space, f_before, std::move(s_before), passed, f_before, std::nullopt, {}, 0};
+  objective.on_scored = [this, &st](const Eigen::VectorXd& x, const WindowScore& sc) { onScored(st, x, sc); };
+  pso.common.on_iteration = [this, &st](const IterationInfo& info) { return onIteration(st, info); };
+  const OptimResult res = optimizePso(space.dims(), objective, pso);
+  const WindowEvaluator::Stats s = ev.stats();
+  rec.evaluations = res.evaluations + 1;  // + fitness_before
+  rec.skipped = objective.skipped();
+  rec.redetections = s.detections;
+  rec.redetect_ms = s.detect_ms;
+  rec.tables_ms = s.tables_ms;
+  rec.tables_built = s.tables;
+  rec.tables_cached = s.cached_tables;
+  return concludeSearch(st, res, objective.bestScore());
+}
+
+PsoOptions OnlineTuner::psoOptions(const Job& job, const SearchSpace& space, double f_before,
+                                   Clock::time_point search_end) const {
+  PsoOptions pso;
+  pso.particles = opt_.particles;
+  pso.common.max_iterations = opt_.iterations;
+  pso.common.stall_iterations = opt_.stall_iterations;
+  pso.common.seed = opt_.seed + static_cast<uint64_t>(job.id);
+  pso.common.seeds = buildSeeds(space, job.in_force, f_before);
+  const double left_s = std::chrono::duration<double>(search_end - Clock::now()).count();
+  pso.common.budget.max_seconds = std::max(1e-6, left_s);
+  return pso;
+}
+
+// Early hand-over: the first candidate that passes the rule goes to the VO as soon as it is
+// scored, not at the end of its PSO iteration (a slow job may never finish one), while the
+// shortage is still on (the latest frame short too): a job triggered by a few blurred frames
+// that the VO has since left behind waits, and ends when the shortage has passed.
+void OnlineTuner::onScored(SearchState& st, const Eigen::VectorXd& x, const WindowScore& sc) {
+  std::lock_guard<std::mutex> lk(st.early_mu);
+  ++st.scored;
+  if (!opt_.apply_early || !opt_.apply || st.rec.handovers > 0 || cancel_.load() || rich_streak_.load() > 0 ||
+      !passesApplyRule(applyRule(), sc.fitness, sc.shortfall, st.f_before, st.s_before.shortfall))
     return;
+  const VoParams theta = st.space.apply(st.job.in_force, x);
+  if (!validate(theta).empty()) return;
+  st.early_theta = theta;
+  handOver(st.job, st.rec, theta);
+  st.rec.early_evaluations = st.scored;
+  st.published_best = sc.fitness;
+  TuningEvent nb = eventBase(st.job, TuningEvent::Kind::kNewBest, theta);
+  nb.evaluations = st.scored;
+  nb.fitness_before = st.f_before;
+  nb.fitness_after = sc.fitness;
+  nb.message = "candidate " + std::to_string(st.scored) + "; handed to the VO at once (the search goes on)";
+  publish_(nb);
+}
+
+bool OnlineTuner::onIteration(SearchState& st, const IterationInfo& info) {
+  std::lock_guard<std::mutex> lk(st.early_mu);
+  if (info.iteration == 0 && info.population)
+    for (const auto& x : *info.population) st.rec.initial_swarm.push_back(st.space.apply(st.job.in_force, x));
+  if (info.best_fitness < st.published_best) {
+    st.published_best = info.best_fitness;
+    TuningEvent nb = eventBase(st.job, TuningEvent::Kind::kNewBest, st.space.apply(st.job.in_force, info.best_x));
+    nb.evaluations = info.evaluations;
+    nb.fitness_before = st.f_before;
+    nb.fitness_after = info.best_fitness;
+    nb.message = "iteration " + std::to_string(info.iteration);
+    publish_(nb);
   }
+  return !cancel_.load() && !st.passed();
+}
+
+std::optional<VoParams> OnlineTuner::concludeSearch(SearchState& st, const OptimResult& res, const WindowScore& best) {
+  JobRecord& rec = st.rec;
+  JobOutcomeInputs in;
+  in.cancelled = cancel_.load();
+  in.passed = !in.cancelled && st.passed();
+  in.apply = opt_.apply;
+  in.early_handed = st.early_theta.has_value();
+  in.best_fitness = res.best_fitness;
+  in.best_shortfall = best.shortfall;
+  in.fitness_before = st.f_before;
+  in.shortfall_before = st.s_before.shortfall;
+  in.rule = applyRule();
+  std::optional<VoParams> theta;  // the final best, when one was scored
+  if (std::isfinite(res.best_fitness)) theta = st.space.apply(st.job.in_force, res.best_x);
+  const std::string invalid = theta ? validate(*theta) : std::string();
+  in.best_valid = invalid.empty();
+  in.early_is_best = in.early_handed && theta && sameOnDims(st.space, *st.early_theta, *theta);
+  const JobOutcome outcome = decideJobOutcome(in);
+  if (outcome == JobOutcome::kCancelled)
+    throw std::runtime_error(st.early_theta ? "shutdown: job stopped; the early best handed over stays in force"
+                                            : "shutdown: job stopped, nothing applied");
+  rec.passed = in.passed;
+  const bool better = outcome == JobOutcome::kDryRun || outcome == JobOutcome::kFailed ||
+                      outcome == JobOutcome::kApplied || outcome == JobOutcome::kAppliedEarly;
+  rec.fitness_after = better ? res.best_fitness : st.f_before;
+  if (outcome == JobOutcome::kFailed) throw std::runtime_error("best candidate invalid: " + invalid);
+  std::ostringstream msg;
+  msg << toString(res.stop) << ", " << res.iterations << " iterations";
+  if (rec.skipped > 0)
+    msg << ", " << rec.skipped << (rec.passed ? " candidates not started" : " candidates skipped at the deadline");
+  std::optional<VoParams> to_apply;
+  if (better) {
+    rec.theta_new = *theta;
+    rec.survivors_after = best.mean_survivors;
+    if (outcome == JobOutcome::kDryRun) {
+      msg << "; dry run: best not applied";
+    } else if (outcome == JobOutcome::kAppliedEarly) {
+      msg << "; applied (handed over early, after " << rec.early_evaluations << " evaluations)";
+    } else {
+      to_apply = *theta;
+      msg << (st.early_theta ? "; applied (an early best after " + std::to_string(rec.early_evaluations) +
+                                   " evaluations, then this final one)"
+                             : std::string("; applied"));
+    }
+  } else {
+    msg << describeKept(st, outcome, res, best);
+  }
+  rec.message = msg.str();
+  return to_apply;
+}
+
+// The message (and the record's survivors) of a job that keeps what is in force.
+std::string OnlineTuner::describeKept(SearchState& st, JobOutcome outcome, const OptimResult& res,
+                                      const WindowScore& best) const {
+  JobRecord& rec = st.rec;
+  std::ostringstream msg;
+  if (outcome == JobOutcome::kKeptEarly) {
+    // The early best passed the rule; the final one did not (or the shortage passed): keep the early one.
+    rec.theta_new = *st.early_theta;
+    rec.fitness_after = st.f_before;
+    msg << "; applied the best handed over early (after " << rec.early_evaluations << " evaluations); "
+        << (rec.passed ? "then the shortage passed" : "the final best did not pass the apply rule");
+    return msg.str();
+  }
+  rec.survivors_after = rec.survivors_before;
+  if (outcome == JobOutcome::kPassed) {
+    msg << "; the shortage passed (" << opt_.passed_frames << " frames in a row with at least "
+        << opt_.trigger_survivors << " survivors since the trigger): kept the parameters in force";
+  } else if (outcome == JobOutcome::kNoRecovery) {
+    std::ostringstream sf;
+    sf.precision(3);
+    sf << "; kept the parameters in force (best fitness " << res.best_fitness << " < " << st.f_before
+       << ", but the demanding frames' shortfall " << best.shortfall << " vs " << st.s_before.shortfall
+       << " is no recovery)";
+    msg << sf.str();
+  } else {
+    msg << "; kept the parameters in force (no candidate beat them" << (std::isfinite(st.f_before) ? "" : ": none scored")
+        << ")";
+    if (!std::isfinite(st.f_before) && !st.s_before.error.empty()) msg << ": " << st.s_before.error;
+  }
+  return msg.str();
+}
+
+void OnlineTuner::abortJob(const Job& job, JobRecord rec) {
+  // An early best already handed over stays in force (the VO may have taken it).
+  const bool handed = rec.handovers > 0;
+  rec.applied = handed;
+  if (handed) rec.expected_version = rec.base_version + rec.handovers - rec.handovers_replaced;
+  TuningEvent ab = eventBase(job, TuningEvent::Kind::kAborted, handed ? rec.theta_new : job.in_force);
+  ab.evaluations = rec.evaluations;
+  ab.fitness_before = rec.fitness_before;
+  ab.fitness_after = rec.fitness_before;
+  ab.message = rec.message;
+  if (handed) ab.params_version = rec.expected_version;
+  storeRecord(std::move(rec));
+  publish_(ab);
+  endJob();
+}
+
+void OnlineTuner::finishJob(const Job& job, JobRecord rec, const std::optional<VoParams>& to_apply) {
   // The final hand-over goes out before the record is stored: the hook times the first swap of
   // the job (awaiting_) until storeRecord moves it into the record. The job counts as running
   // until its last event is out, so events of two jobs never interleave.

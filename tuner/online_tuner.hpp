@@ -33,7 +33,9 @@
 #include "rgbdvo/core/frame.hpp"
 #include "rgbdvo/core/odometry.hpp"
 #include "rgbdvo/core/params.hpp"
+#include "rgbdvo/tuner/job_outcome.hpp"
 #include "rgbdvo/tuner/optimizer.hpp"
+#include "rgbdvo/tuner/pso.hpp"
 #include "rgbdvo/tuner/search_space.hpp"
 #include "rgbdvo/tuner/thread_pool.hpp"
 #include "rgbdvo/tuner/tuning_event.hpp"
@@ -250,7 +252,31 @@ class OnlineTuner {
     double reserve_ms = 0;
     bool restore = false;
   };
+  struct SearchState;
+  // The frame hook's parts (VO thread); *Locked run with mu_ held.
+  WindowFrame windowFrame(const FrameResult& r, std::shared_ptr<const FrameFeatures> detection, const Frame& frame,
+                          const VoParams& in_force) const;
+  void prewarm(const WindowFrame& wf);
+  void noteFrameLocked(const FrameResult& r, const VoParams& in_force, std::chrono::steady_clock::time_point now);
+  bool takesTriggerLocked(const FrameResult& r, const VoParams& in_force, bool* restore);
+  Job makeJobLocked(const FrameResult& r, const VoParams& in_force, std::chrono::steady_clock::time_point now,
+                    bool restore) const;
+  void launch(Job job, std::unique_lock<std::mutex>& lk);  // lk: mu_, unlocked on entry, locked on return
+  // A job's parts (job thread).
   void runJob(const Job& job);
+  JobRecord startRecord(const Job& job, std::chrono::steady_clock::time_point t_start) const;
+  void publishStarted(const Job& job);
+  std::optional<VoParams> runRestore(const Job& job, JobRecord& rec);
+  std::optional<VoParams> runSearch(const Job& job, JobRecord& rec, std::chrono::steady_clock::time_point search_end);
+  PsoOptions psoOptions(const Job& job, const SearchSpace& space, double f_before,
+                        std::chrono::steady_clock::time_point search_end) const;
+  ApplyRule applyRule() const;
+  void onScored(SearchState& st, const Eigen::VectorXd& x, const WindowScore& sc);
+  bool onIteration(SearchState& st, const IterationInfo& info);
+  std::optional<VoParams> concludeSearch(SearchState& st, const OptimResult& res, const WindowScore& best);
+  std::string describeKept(SearchState& st, JobOutcome outcome, const OptimResult& res, const WindowScore& best) const;
+  void abortJob(const Job& job, JobRecord rec);
+  void finishJob(const Job& job, JobRecord rec, const std::optional<VoParams>& to_apply);
   void handOver(const Job& job, JobRecord& rec, const VoParams& theta);
   void storeRecord(JobRecord rec);
   void endJob(bool cooldown = true);  // cooldown: the next trigger waits cooldown_s
