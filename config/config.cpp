@@ -3,10 +3,12 @@
 #include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
+#include "config/online_settings.hpp"
 #include "core/text.hpp"
 
 #include <sched.h>
 
+#include <algorithm>
 #include <cctype>
 #include <cerrno>
 #include <cmath>
@@ -335,6 +337,140 @@ Eigen::Isometry3d extrinsicFromNode(const std::string& path, const YAML::Node& m
   return T;
 }
 
+// One `section.key: value` entry of a run configuration, and its readers.
+struct Entry {
+  const std::string& path;
+  std::string full;      // "section.key"
+  const YAML::Node& v;   // the value
+  const YAML::Node& key; // the key (for messages about the key itself)
+
+  double num(double lo, double hi) const {
+    const double d = asNumber(path, full, v);
+    if (!(d >= lo && d <= hi)) {
+      std::ostringstream os;
+      os << where(path, v) << ": " << full << " = " << d << ": must be in [" << lo << ", " << hi << "]";
+      throw ConfigError(os.str());
+    }
+    return d;
+  }
+  int integer(long long lo, long long hi) const { return static_cast<int>(asInteger(path, full, v, lo, hi)); }
+  std::string text() const { return asString(path, full, v); }
+  bool boolean() const {
+    try {
+      return v.as<bool>();
+    } catch (const YAML::Exception&) {
+      throw ConfigError(where(path, v) + ": " + full + ": expected true or false");
+    }
+  }
+  // An LCM channel name: printable, no blanks (lcm-spy and lcm-logger's regexes would not tell
+  // "A B" from "A"), not empty; remembered with its line for the duplicate check.
+  std::string channel(std::map<std::string, std::string>& lines) const {
+    const std::string c = text();
+    bool ok = !c.empty() && c.size() <= 63;
+    for (char ch : c) ok = ok && std::isgraph(static_cast<unsigned char>(ch));
+    if (!ok)
+      throw ConfigError(where(path, v) + ": " + full + " = " + shown(c) +
+                        ": expected a channel name of 1 to 63 printable characters, no blanks");
+    lines[full] = where(path, v);
+    return c;
+  }
+};
+
+// runtime: and lcm: entries.
+void readRuntimeOrLcm(const Entry& e, RunConfig& rc, std::map<std::string, std::string>& channel_lines) {
+  const std::string& full = e.full;
+  if (full == "runtime.queue_capacity") rc.queue_capacity = e.integer(1, 1000);
+  else if (full == "runtime.realtime") rc.realtime = e.boolean();
+  else if (full == "lcm.url") rc.lcm_url = e.text();
+  else if (full == "lcm.pose_channel") rc.pose_channel = e.channel(channel_lines);
+  else if (full == "lcm.odometry_channel") rc.odometry_channel = e.channel(channel_lines);
+  else if (full == "lcm.tuning_channel") rc.tuning_channel = e.channel(channel_lines);
+  else if (full == "lcm.info_channel") rc.info_channel = e.channel(channel_lines);
+  else if (full == "lcm.host_utime") rc.lcm_host_utime = e.boolean();
+  else throw ConfigError(where(e.path, e.key) + ": unknown key " + shown(full));
+}
+
+// A numeric on-line setting, read as its table row says: its type and bounds.
+void readOnlineSetting(const Entry& e, const OnlineSettingSpec& spec, OnlineTunerSettings& s) {
+  std::visit(
+      [&](auto m) {
+        using T = std::remove_reference_t<decltype(s.*m)>;
+        if constexpr (std::is_same_v<T, bool>) s.*m = e.boolean();
+        else if constexpr (std::is_same_v<T, uint64_t>) s.*m = asUnsigned64(e.path, e.full, e.v, spec.hi);
+        else if constexpr (std::is_integral_v<T>)
+          s.*m = e.integer(static_cast<long long>(std::ceil(spec.lo)), static_cast<long long>(std::floor(spec.hi)));
+        else s.*m = e.num(spec.lo, spec.hi);
+      },
+      spec.field);
+}
+
+// online_tuner: every onlineSettingTable() row, and the names and run-level keys.
+void readOnlineTuner(const std::string& path, const YAML::Node& section, RunConfig& rc) {
+  bool have_min_window = false, have_restore_frames = false;
+  for (const auto& kv : section) {
+    const std::string k = keyOf(path, kv.first);
+    const Entry e{path, "online_tuner." + k, kv.second, kv.first};
+    if (const OnlineSettingSpec* spec = findOnlineSetting(k)) {
+      readOnlineSetting(e, *spec, rc.online);
+      have_min_window = have_min_window || k == "min_window";
+      have_restore_frames = have_restore_frames || k == "restore_frames";
+    } else if (k == "enabled") rc.online_enabled = e.boolean();
+    else if (k == "knob") rc.online_knob = e.text();
+    else if (k == "fitness") rc.online_fitness = e.text();
+    else if (k == "target_survivors") rc.online_target_survivors = e.num(1, 100000);
+    else if (k == "cpu") rc.online_cpu = cpuSetting(path, kv.second);
+    else if (k == "opencv_threads") rc.online_opencv_threads = e.integer(0, 256);
+    else throw ConfigError(where(path, kv.first) + ": unknown key " + shown(e.full));
+  }
+  // Left out: at most the window (a short window still gets jobs and restore checks).
+  const OnlineTunerSettings d;
+  if (!have_min_window) rc.online.min_window = std::min(d.min_window, rc.online.window);
+  if (!have_restore_frames) rc.online.restore_frames = std::min(d.restore_frames, rc.online.window);
+}
+
+// Two kinds of message on one channel would be decoded as each other by every subscriber.
+void refuseSharedChannels(const RunConfig& rc, const std::map<std::string, std::string>& channel_lines) {
+  const std::pair<const char*, const std::string*> channels[] = {{"lcm.pose_channel", &rc.pose_channel},
+                                                                 {"lcm.odometry_channel", &rc.odometry_channel},
+                                                                 {"lcm.tuning_channel", &rc.tuning_channel},
+                                                                 {"lcm.info_channel", &rc.info_channel}};
+  for (size_t i = 0; i < 4; ++i)
+    for (size_t j = i + 1; j < 4; ++j)
+      if (*channels[i].second == *channels[j].second) {
+        // Named at the one the file sets (the defaults differ, so one of them is set; the later
+        // one when both are).
+        const bool j_set = channel_lines.count(channels[j].first) > 0;
+        const auto& set = j_set ? channels[j] : channels[i];
+        const auto& other = j_set ? channels[i] : channels[j];
+        const auto it = channel_lines.find(other.first);
+        throw ConfigError(channel_lines.at(set.first) + ": " + set.first + " = " + shown(*set.second) + ": the same as " +
+                          other.first + " (" + (it != channel_lines.end() ? it->second : std::string("default")) +
+                          "), expected a channel of its own");
+      }
+}
+
+// camera: a preset name or a camera map.
+CameraIntrinsics runCamera(const std::string& path, const YAML::Node& v) {
+  if (!v.IsScalar()) return cameraFromNode(path, v);
+  try {
+    return CameraIntrinsics::preset(asString(path, "camera", v));
+  } catch (const std::invalid_argument& e) {
+    throw ConfigError(where(path, v) + ": " + e.what());
+  }
+}
+
+// params: a named set, a file (relative to the config's folder) or a map of parameters.
+VoParams runParams(const std::string& path, const std::filesystem::path& dir, const YAML::Node& v, const VoParams& base) {
+  if (!v.IsScalar()) return paramsFromNode(path, v, base);
+  std::string s = asString(path, "params", v);
+  if (!isNamedParams(s) && std::filesystem::path(s).is_relative()) s = (dir / s).string();
+  try {
+    return resolveParams(s, base);
+  } catch (const ConfigError& e) {
+    throw ConfigError(where(path, v) + ": " + e.what());
+  }
+}
+
 }  // namespace
 
 VoParams loadParamsFile(const std::string& path, const VoParams& base) {
@@ -376,118 +512,24 @@ RunConfig loadRunConfig(const std::string& path) {
       rc.source = asString(path, "source", v);
     } else if (key == "camera") {
       rc.has_camera = true;
-      if (v.IsScalar()) {
-        try {
-          rc.camera = CameraIntrinsics::preset(asString(path, "camera", v));
-        } catch (const std::invalid_argument& e) {
-          throw ConfigError(where(path, v) + ": " + e.what());
-        }
-      } else {
-        rc.camera = cameraFromNode(path, v);
-      }
+      rc.camera = runCamera(path, v);
     } else if (key == "params") {
-      if (v.IsScalar()) {
-        std::string s = asString(path, "params", v);
-        if (!isNamedParams(s) && std::filesystem::path(s).is_relative()) s = (dir / s).string();
-        try {
-          rc.params = resolveParams(s, rc.params);
-        } catch (const ConfigError& e) {
-          throw ConfigError(where(path, v) + ": " + e.what());
-        }
-      } else {
-        rc.params = paramsFromNode(path, v, rc.params);
-      }
+      rc.params = runParams(path, dir, v, rc.params);
     } else if (key == "T_body_camera") {
       rc.T_body_camera = extrinsicFromNode(path, v);
     } else if (key == "runtime" || key == "lcm" || key == "online_tuner") {
       if (!v.IsMap()) throw ConfigError(where(path, v) + ": " + key + ": expected a map");
-      for (const auto& kv2 : v) {
-        const std::string k2 = keyOf(path, kv2.first);
-        const YAML::Node& v2 = kv2.second;
-        auto num = [&](double lo, double hi) {
-          const double d = asNumber(path, key + "." + k2, v2);
-          if (!(d >= lo && d <= hi)) {
-            std::ostringstream os;
-            os << where(path, v2) << ": " << key << "." << k2 << " = " << d << ": must be in [" << lo << ", " << hi << "]";
-            throw ConfigError(os.str());
-          }
-          return d;
-        };
-        auto integer = [&](long long lo, long long hi) {
-          return static_cast<int>(asInteger(path, key + "." + k2, v2, lo, hi));
-        };
-        auto text = [&]() { return asString(path, key + "." + k2, v2); };
-        // An LCM channel name: printable, no blanks (lcm-spy and lcm-logger's regexes would not
-        // tell "A B" from "A"), not empty; remembered with its line for the duplicate check.
-        auto channel = [&]() {
-          const std::string c = text();
-          bool ok = !c.empty() && c.size() <= 63;
-          for (char ch : c) ok = ok && std::isgraph(static_cast<unsigned char>(ch));
-          if (!ok)
-            throw ConfigError(where(path, v2) + ": " + key + "." + k2 + " = " + shown(c) +
-                              ": expected a channel name of 1 to 63 printable characters, no blanks");
-          channel_lines[key + "." + k2] = where(path, v2);
-          return c;
-        };
-        auto boolean = [&]() {
-          try {
-            return v2.as<bool>();
-          } catch (const YAML::Exception&) {
-            throw ConfigError(where(path, v2) + ": " + key + "." + k2 + ": expected true or false");
-          }
-        };
-        const std::string full = key + "." + k2;
-        if (full == "runtime.queue_capacity") rc.queue_capacity = integer(1, 1000);
-        else if (full == "runtime.realtime") rc.realtime = boolean();
-        else if (full == "lcm.url") rc.lcm_url = text();
-        else if (full == "lcm.pose_channel") rc.pose_channel = channel();
-        else if (full == "lcm.odometry_channel") rc.odometry_channel = channel();
-        else if (full == "lcm.tuning_channel") rc.tuning_channel = channel();
-        else if (full == "lcm.info_channel") rc.info_channel = channel();
-        else if (full == "lcm.host_utime") rc.lcm_host_utime = boolean();
-        else if (full == "online_tuner.enabled") rc.online_enabled = boolean();
-        else if (full == "online_tuner.trigger_survivors") rc.online_trigger_survivors = integer(1, 100000);
-        else if (full == "online_tuner.window") rc.online_window = integer(2, 1000);
-        else if (full == "online_tuner.budget_ms") rc.online_budget_ms = num(1, 600000);
-        else if (full == "online_tuner.cooldown_s") rc.online_cooldown_s = num(0, 3600);
-        else if (full == "online_tuner.threads") rc.online_threads = integer(1, 64);
-        else if (full == "online_tuner.particles") rc.online_particles = integer(1, 1000);
-        else if (full == "online_tuner.iterations") rc.online_iterations = integer(0, 1000);
-        else if (full == "online_tuner.tau_lo") rc.online_tau_lo = num(1e-5, 0.01);
-        else if (full == "online_tuner.tau_hi") rc.online_tau_hi = num(1e-5, 0.01);
-        else if (full == "online_tuner.knob") rc.online_knob = text();
-        else if (full == "online_tuner.tune_ransac") rc.online_tune_ransac = boolean();
-        else if (full == "online_tuner.apply_early") rc.online_apply_early = boolean();
-        else if (full == "online_tuner.passed_frames") rc.online_passed_frames = integer(0, 1000);
-        else if (full == "online_tuner.cpu") rc.online_cpu = cpuSetting(path, v2);
-        else if (full == "online_tuner.fitness") rc.online_fitness = text();
-        else if (full == "online_tuner.target_survivors") rc.online_target_survivors = num(1, 100000);
-        else if (full == "online_tuner.nice") rc.online_nice = integer(-20, 19);
-        else if (full == "online_tuner.opencv_threads") rc.online_opencv_threads = integer(0, 256);
-        else throw ConfigError(where(path, kv2.first) + ": unknown key " + shown(full));
+      if (key == "online_tuner") {
+        readOnlineTuner(path, v, rc);
+        continue;
       }
+      for (const auto& kv2 : v)
+        readRuntimeOrLcm(Entry{path, key + "." + keyOf(path, kv2.first), kv2.second, kv2.first}, rc, channel_lines);
     } else {
       throw ConfigError(where(path, kv.first) + ": unknown section " + shown(key) + " (known: source, camera, params, T_body_camera, runtime, lcm, online_tuner)");
     }
   }
-  // Two kinds of message on one channel would be decoded as each other by every subscriber.
-  const std::pair<const char*, const std::string*> channels[] = {{"lcm.pose_channel", &rc.pose_channel},
-                                                                 {"lcm.odometry_channel", &rc.odometry_channel},
-                                                                 {"lcm.tuning_channel", &rc.tuning_channel},
-                                                                 {"lcm.info_channel", &rc.info_channel}};
-  for (size_t i = 0; i < 4; ++i)
-    for (size_t j = i + 1; j < 4; ++j)
-      if (*channels[i].second == *channels[j].second) {
-        // Named at the one the file sets (the defaults differ, so one of them is set; the later
-        // one when both are).
-        const bool j_set = channel_lines.count(channels[j].first) > 0;
-        const auto& set = j_set ? channels[j] : channels[i];
-        const auto& other = j_set ? channels[i] : channels[j];
-        const auto it = channel_lines.find(other.first);
-        throw ConfigError(channel_lines.at(set.first) + ": " + set.first + " = " + shown(*set.second) + ": the same as " +
-                          other.first + " (" + (it != channel_lines.end() ? it->second : std::string("default")) +
-                          "), expected a channel of its own");
-      }
+  refuseSharedChannels(rc, channel_lines);
   return rc;
 }
 

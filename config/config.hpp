@@ -5,6 +5,7 @@
 ///   "op.yaml:5: unknown key 'tau' (known: d_e1_m, gamma_o1, ...)"
 #pragma once
 
+#include "rgbdvo/config/online_settings.hpp"
 #include "rgbdvo/core/camera.hpp"
 #include "rgbdvo/core/params.hpp"
 
@@ -56,22 +57,13 @@ struct RunConfig {
   bool lcm_host_utime = false;   ///< `lcm.host_utime`: stamp LCM messages with the host clock at receipt (LcmPublisher::setHostUtime)
   // on-line tuner; keys under `online_tuner:`
   bool online_enabled = false;
-  int online_trigger_survivors = 50;   ///< trigger when fewer survive both RANSAC loops
-  int online_window = 10;              ///< frames in the tuning window
-  double online_budget_ms = 1000;      ///< time budget of one job
-  double online_cooldown_s = 2.0;      ///< no new job until this long after the last ended
-  int online_threads = 1;              ///< tuner worker threads
-  int online_particles = 12;
-  int online_iterations = 5;
-  double online_tau_lo = 3e-4;         ///< tau_A search box; tau_lo is also the live detection floor
-  double online_tau_hi = 4e-3;
+  /// Every numeric setting of the on-line tuner (config/online_settings.hpp, one table row
+  /// each). The loader sets min_window and restore_frames, when the file leaves them out, to
+  /// min(their default, window).
+  OnlineTunerSettings online;
   std::string online_knob = "none";    ///< second AKAZE knob: none | sublevels | diffusivity | octaves
-  bool online_tune_ransac = false;     ///< also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
   std::string online_fitness = "self"; ///< self (self-supervised) | rpe (needs ground truth)
   double online_target_survivors = 250;  ///< survivors a frame should keep (fitness shortfall term)
-  int online_nice = 19;                ///< niceness of the tuner threads (Linux; 0 = unchanged)
-  bool online_apply_early = true;      ///< hand the first improving best to the VO at once, then refine
-  int online_passed_frames = 5;        ///< a job whose shortage passes (this many rich frames in a row) applies nothing; 0 = never
   /// Pin the tuner's threads: "auto" = the last CPU when opencv_threads is 1 and there are >= 2
   /// CPUs (the VO then keeps the others), "none", or a CPU number.
   std::string online_cpu = "auto";

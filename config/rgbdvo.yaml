@@ -23,6 +23,7 @@ online_tuner:
   enabled: false
   trigger_survivors: 50         # launch a job when fewer keypoints survive both RANSAC loops
   window: 10                    # recent frames a job evaluates on (those the VO detected)
+  min_window: 4                 # a job needs this many detected frames in the window (left out: min(4, window))
   budget_ms: 1000               # a job's time budget; the best found by then is applied
   apply_early: true             # hand the first improving best to the VO at once, then refine it
   passed_frames: 5              # a job ends, applying nothing, once this many frames in a row since its
@@ -31,10 +32,24 @@ online_tuner:
   threads: 1                    # tuner workers (on a 2-core robot the VO keeps one core)
   particles: 12
   iterations: 5                 # PSO iterations after the initial swarm
+  stall_iterations: 3           # stop after this many iterations without improvement (0 = never)
   tau_lo: 0.0003                # tau_A search box; tau_lo is also the live VO's detection floor
   tau_hi: 0.004
   knob: none                    # second AKAZE knob: none | sublevels | diffusivity | octaves (re-detects)
+  knob_lo: 0                    # the knob's box; 0 and 0 = its default box (sublevels, octaves 2..6; diffusivity 0..3)
+  knob_hi: 0
   tune_ransac: false            # also search d_e1_m, gamma_o1, d_e2_m, gamma_o2
+  max_previous_bests: 11        # seeds from earlier jobs (at most particles - 1)
+  min_gain: 0                   # apply only when the best's fitness is lower by more than this
+  min_shortfall_gain: 0.02      # fitness self: ... and the demanding frames' survivor shortfall drops by this much
+  seed: 1                       # PSO seed of job k is seed + k
+  swap_reserve_ms: -1           # time kept for the swap at the end of the budget; < 0: p90 of recent frame times
+  prewarm_tables: true          # between jobs, build consecutive frames' distance tables on the tuner thread
+  apply: true                   # false: dry run (jobs run and report; nothing is handed to the VO)
+  restore: true                 # when the scene is rich again, check whether the off-line parameters do
+  restore_survivors: 500        # ... after restore_frames frames in a row with at least this many survivors
+  restore_frames: 4             # (left out: min(4, window))
+  restore_max_shortfall: 0.05   # ... and restore them when their survivor shortfall is at most this
   fitness: self                 # self (self-supervised) | rpe (window RPE; needs ground truth)
   target_survivors: 250         # survivors a frame should keep (the fitness' shortfall term)
   nice: 19                      # niceness of the tuner threads (Linux; the VO thread wins a shared core)

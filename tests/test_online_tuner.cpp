@@ -5,6 +5,8 @@
 // constant by construction), so the tests need no data folder; `contrast` scales the texture's
 // deviation from grey: low contrast is the low-texture case (AKAZE responses scale with the
 // square of the contrast), where few keypoints pass the default tau_A and the tuner must lower it.
+#include "config/config.hpp"
+#include "config/online_settings.hpp"
 #include "core/features.hpp"
 #include "core/odometry.hpp"
 #include "tools/app/online_hook.hpp"
@@ -17,6 +19,9 @@
 #include <opencv2/imgproc.hpp>
 
 #include <atomic>
+#include <fstream>
+#include <sstream>
+#include <variant>
 #include <chrono>
 #include <functional>
 #include <mutex>
@@ -554,6 +559,57 @@ TEST_CASE("The run configuration's on-line defaults are the tuner's own", "[onli
   CHECK(c.nice == d.nice);
   CHECK(c.apply_early == d.apply_early);
   CHECK(c.passed_frames == d.passed_frames);
+}
+
+TEST_CASE("Every numeric on-line setting is read from online_tuner: within the bounds the tuner validates with", "[online][config]") {
+  const auto dir = test::tempDir("online_settings");
+  auto load = [&](const std::string& text) {
+    const auto p = dir / "o.yaml";
+    std::ofstream(p) << text;
+    return loadRunConfig(p.string());
+  };
+  for (const auto& spec : onlineSettingTable()) {
+    INFO("online_tuner." << spec.name);
+    const bool is_bool = std::holds_alternative<bool OnlineTunerSettings::*>(spec.field);
+    const bool is_double = std::holds_alternative<double OnlineTunerSettings::*>(spec.field);
+    const bool is_u64 = std::holds_alternative<uint64_t OnlineTunerSettings::*>(spec.field);
+    auto number = [&](std::ostream& os, double x) {
+      if (is_double) os << x;
+      else if (is_u64) os << static_cast<unsigned long long>(x);
+      else os << static_cast<long long>(x);
+    };
+    // A bound away from the default, so that reading it shows; window 1000 admits min_window and
+    // restore_frames up to their top, and tau_lo at its bottom keeps the tau box ordered.
+    const std::string name = spec.name;
+    const double d = getOnlineSetting(OnlineTunerSettings{}, spec);
+    const double v = is_bool ? 1 - d : (name == "tau_lo" || d == spec.hi) ? spec.lo : spec.hi;
+    std::ostringstream text;
+    text.precision(17);
+    text << "online_tuner:\n  window: 1000\n";
+    if (name != "window") {
+      text << "  " << name << ": ";
+      if (is_bool) text << (v != 0 ? "true" : "false");
+      else number(text, v);
+      text << "\n";
+    }
+    const RunConfig rc = load(text.str());
+    CHECK(getOnlineSetting(rc.online, spec) == (name == "window" ? 1000 : v));
+    OnlineTunerOptions o = onlineOptions(rc);
+    CHECK(o.validate().empty());
+    if (is_bool) continue;
+    // One step beyond the top: refused by the loader and by validate().
+    const double over = spec.hi + (is_double ? std::max(1.0, spec.hi) : 1);
+    std::ostringstream bad;
+    bad.precision(17);
+    bad << "online_tuner:\n  " << name << ": ";
+    if (is_u64) bad << static_cast<unsigned long long>(spec.hi) + 1ULL;
+    else number(bad, over);
+    bad << "\n";
+    CHECK_THROWS_WITH(load(bad.str()), Catch::Contains("online_tuner." + name) && Catch::Contains("must be"));
+    if (is_u64) continue;  // 1.8e19 + 1 is no step in a double
+    std::visit([&](auto m) { o.*m = static_cast<std::remove_reference_t<decltype(o.*m)>>(over); }, spec.field);
+    CHECK_THAT(o.validate(), Catch::Contains(name + " = "));
+  }
 }
 
 TEST_CASE("The cooldown counts stream time from the end of the last job", "[online]") {

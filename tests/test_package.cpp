@@ -107,22 +107,16 @@ TEST_CASE("config/rgbdvo.yaml states exactly RunConfig{}'s defaults, the ones rg
   CHECK(y.tuning_channel == d.tuning_channel);
   CHECK(y.info_channel == d.info_channel);
   CHECK(y.online_enabled == d.online_enabled);
-  CHECK(y.online_trigger_survivors == d.online_trigger_survivors);
-  CHECK(y.online_window == d.online_window);
-  CHECK(y.online_budget_ms == d.online_budget_ms);
-  CHECK(y.online_cooldown_s == d.online_cooldown_s);
-  CHECK(y.online_threads == d.online_threads);
-  CHECK(y.online_particles == d.online_particles);
-  CHECK(y.online_iterations == d.online_iterations);
-  CHECK(y.online_tau_lo == d.online_tau_lo);
-  CHECK(y.online_tau_hi == d.online_tau_hi);
+  // Every numeric on-line setting: in the file, at its default.
+  const std::string yaml_text = readFile(src("config/rgbdvo.yaml"));
+  for (const auto& spec : onlineSettingTable()) {
+    INFO("online_tuner." << spec.name);
+    CHECK(yaml_text.find("\n  " + std::string(spec.name) + ":") != std::string::npos);
+    CHECK(getOnlineSetting(y.online, spec) == getOnlineSetting(d.online, spec));
+  }
   CHECK(y.online_knob == d.online_knob);
-  CHECK(y.online_tune_ransac == d.online_tune_ransac);
   CHECK(y.online_fitness == d.online_fitness);
   CHECK(y.online_target_survivors == d.online_target_survivors);
-  CHECK(y.online_nice == d.online_nice);
-  CHECK(y.online_apply_early == d.online_apply_early);
-  CHECK(y.online_passed_frames == d.online_passed_frames);
   CHECK(y.online_cpu == d.online_cpu);
   CHECK(y.online_opencv_threads == d.online_opencv_threads);
   // The help names the same default.

@@ -234,34 +234,12 @@ std::pair<int, int> defaultKnobBox(SecondKnob k) {
 }
 
 std::string OnlineTunerOptions::validate() const {
-  std::ostringstream os;
-  if (trigger_survivors < 1) os << "trigger_survivors = " << trigger_survivors << ": must be >= 1";
-  else if (window < 2) os << "window = " << window << ": must be >= 2";
-  else if (min_window < 2 || min_window > window) os << "min_window = " << min_window << ": must be in [2, window = " << window << "]";
-  else if (!(budget_ms > 0)) os << "budget_ms = " << budget_ms << ": must be > 0";
-  else if (!(cooldown_s >= 0)) os << "cooldown_s = " << cooldown_s << ": must be >= 0";
-  else if (threads < 1) os << "threads = " << threads << ": must be >= 1";
-  else if (particles < 1) os << "particles = " << particles << ": must be >= 1";
-  else if (iterations < 0) os << "iterations = " << iterations << ": must be >= 0";
-  else if (stall_iterations < 0) os << "stall_iterations = " << stall_iterations << ": must be >= 0";
-  else if (!(tau_lo >= findParam("tau_a")->lo && tau_lo < tau_hi && tau_hi <= findParam("tau_a")->hi))
-    os << "tau box [" << tau_lo << ", " << tau_hi << "]: must satisfy " << findParam("tau_a")->lo << " <= tau_lo < tau_hi <= "
-       << findParam("tau_a")->hi;
-  else if (max_previous_bests < 0) os << "max_previous_bests = " << max_previous_bests << ": must be >= 0";
-  else if (!(min_gain >= 0)) os << "min_gain = " << min_gain << ": must be >= 0";
-  else if (!(min_shortfall_gain >= 0)) os << "min_shortfall_gain = " << min_shortfall_gain << ": must be >= 0";
-  else if (restore_survivors < 0) os << "restore_survivors = " << restore_survivors << ": must be >= 0";
-  else if (restore_frames < 2 || restore_frames > window)
-    os << "restore_frames = " << restore_frames << ": must be in [2, window = " << window << "]";
-  else if (!(restore_max_shortfall >= 0 && restore_max_shortfall <= 1))
-    os << "restore_max_shortfall = " << restore_max_shortfall << ": must be in [0, 1]";
-  else if (nice < -20 || nice > 19) os << "nice = " << nice << ": must be in [-20, 19]";
-  else if (passed_frames < 0) os << "passed_frames = " << passed_frames << ": must be >= 0";
-  if (!os.str().empty()) return os.str();
+  if (std::string e = rgbdvo::validate(static_cast<const OnlineTunerSettings&>(*this)); !e.empty()) return e;
   if (knob != SecondKnob::kNone) {
     auto box = (knob_lo == 0 && knob_hi == 0) ? defaultKnobBox(knob) : std::pair<int, int>{knob_lo, knob_hi};
     const ParamSpec* s = findParam(knobParam(knob));
     if (!(box.first >= s->lo && box.first < box.second && box.second <= s->hi)) {
+      std::ostringstream os;
       os << knobParam(knob) << " box [" << box.first << ", " << box.second << "]: must satisfy " << s->lo
          << " <= lo < hi <= " << s->hi;
       return os.str();

@@ -26,22 +26,8 @@ std::shared_ptr<OnlineTuner> attachOnlineTuner(Runtime& rt, const VoParams& offl
 
 OnlineTunerOptions onlineOptions(const RunConfig& cfg, const Trajectory& ground_truth) {
   OnlineTunerOptions o;
-  o.trigger_survivors = cfg.online_trigger_survivors;
-  o.window = cfg.online_window;
-  o.min_window = std::min(o.min_window, o.window);
-  o.restore_frames = std::min(o.restore_frames, o.window);
-  o.budget_ms = cfg.online_budget_ms;
-  o.cooldown_s = cfg.online_cooldown_s;
-  o.threads = cfg.online_threads;
-  o.particles = cfg.online_particles;
-  o.iterations = cfg.online_iterations;
-  o.tau_lo = cfg.online_tau_lo;
-  o.tau_hi = cfg.online_tau_hi;
+  static_cast<OnlineTunerSettings&>(o) = cfg.online;
   o.knob = parseSecondKnob(cfg.online_knob);
-  o.tune_ransac = cfg.online_tune_ransac;
-  o.nice = cfg.online_nice;
-  o.apply_early = cfg.online_apply_early;
-  o.passed_frames = cfg.online_passed_frames;
   if (cfg.online_cpu == "auto") {
     const unsigned n = std::thread::hardware_concurrency();
     o.cpu = cfg.online_opencv_threads == 1 && n >= 2 ? static_cast<int>(n) - 1 : -1;

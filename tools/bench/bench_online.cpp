@@ -659,7 +659,7 @@ void studyLatency(const Settings& st, const std::vector<Scenario>& scs) {
         jobs;
     for (int rep = 0; rep < st.reps; ++rep) {
       OnlineTunerOptions o = st.online;
-      o.trigger_survivors = 1 << 30;
+      o.trigger_survivors = 100000;  // the table's top: every tracked frame triggers
       o.cooldown_s = 0;
       o.apply = false;
       // Alternate which run goes first, so that load drift favours neither.
