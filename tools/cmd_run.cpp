@@ -132,6 +132,332 @@ std::string sigName(int s) {
   return s == SIGINT ? "SIGINT" : s == SIGTERM ? "SIGTERM" : s == SIGHUP ? "SIGHUP" : std::to_string(s);
 }
 
+// Every setting of a run, checked before any source, bus or output is opened.
+struct RunSetup {
+  RunConfig cfg;
+  std::string spec, traj_path, stats_path, params_log, lcm_url_in, lcm_log, cfg_name;
+  VoParams params;
+  SourceOptions so;
+  RuntimeOptions ro;
+  long long frames = 0;
+  bool has_stats = false, camera_from_cli = false, online = false, quiet = false, progress = false;
+};
+
+// The on-line tuner's options from the configuration, a usage error when invalid.
+OnlineTunerOptions checkedOnlineOptions(const RunSetup& r, const Trajectory& gt_traj) {
+  OnlineTunerOptions o;
+  try {
+    o = onlineOptions(r.cfg, gt_traj);
+  } catch (const std::invalid_argument& e) {
+    throw cli::UsageError(r.cfg_name + "online_tuner: " + e.what());
+  }
+  if (std::string e = o.validate(); !e.empty()) throw cli::UsageError(r.cfg_name + "online_tuner: " + e);
+  return o;
+}
+
+// --camera: a YAML file (loaded now: a ConfigError, exit 2, rather than from inside the source)
+// or a preset.
+void parseCamera(const cli::Args& a, RunSetup& r) {
+  if (!a.has("camera")) return;
+  const std::string c = a.get("camera");
+  r.camera_from_cli = true;
+  if (std::filesystem::exists(c) || c.find(".yaml") != std::string::npos || c.find(".yml") != std::string::npos) {
+    r.so.camera_file = c;
+    loadCameraFile(c);
+  } else {
+    try {
+      CameraIntrinsics::preset(c);
+    } catch (const std::invalid_argument& e) {
+      throw cli::UsageError(std::string("--camera: ") + e.what());
+    }
+    r.so.camera_preset = c;
+  }
+}
+
+// Every setting is checked before any source, bus or output is opened: a usage or config
+// error exits 2 at once, whatever section it is in.
+RunSetup parseRunOptions(const cli::Args& a) {
+  RunSetup r;
+  RunConfig& cfg = r.cfg;
+  if (a.has("config")) cfg = loadRunConfig(a.get("config"));
+  r.spec = a.get("source", cfg.source);
+  if (r.spec.empty()) throw cli::UsageError("missing --source (or `source:` in --config)");
+  r.traj_path = a.require("trajectory");
+
+  r.params = cfg.params;
+  if (a.has("params")) r.params = resolveParams(a.get("params"), r.params);
+  if (a.has("method")) {
+    VoMethod m;
+    if (!parseMethod(a.get("method"), &m)) throw cli::UsageError("--method = '" + a.get("method") + "': expected keyframe or paper");
+    selectMethod(&r.params, m);
+  }
+  if (a.has("seed")) {
+    const uint64_t seed = a.getUnsigned64("seed", 0);
+    r.params.seed = seed;
+    r.so.seed = seed;
+  }
+  if (const std::string e = validate(r.params); !e.empty()) throw cli::UsageError("parameters: " + e);
+  r.frames = a.getInt("frames", 0, 0, std::numeric_limits<int>::max());
+  r.so.frames = static_cast<int>(r.frames);
+  parseCamera(a, r);
+  r.ro.queue_capacity = static_cast<size_t>(a.getInt("queue", cfg.queue_capacity, 1, 1000));
+  r.ro.realtime = a.flag("realtime") || cfg.realtime;
+  // A recording (.oni) follows the replay rule of every other source: every frame as fast as the
+  // VO goes, at the recorded rate only with --realtime (an explicit ?speed= in SPEC still wins).
+  r.so.playback_speed = r.ro.realtime ? 1.0 : 0.0;
+  r.ro.max_frames = static_cast<uint64_t>(r.frames);
+
+  r.online = a.flag("online") || cfg.online_enabled;
+  if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
+  r.cfg_name = a.has("config") ? a.get("config") + ": " : "";
+  if (r.online) checkedOnlineOptions(r, {});
+
+  r.lcm_url_in = a.has("lcm") ? a.get("lcm") : cfg.lcm_url;
+  r.has_stats = a.has("stats");
+  if (r.has_stats) r.stats_path = a.get("stats");
+  if (r.online && a.has("stats")) {
+    r.params_log = a.get("stats");
+    if (r.params_log.size() > 4 && r.params_log.compare(r.params_log.size() - 4, 4, ".csv") == 0) r.params_log.resize(r.params_log.size() - 4);
+    r.params_log += ".params.csv";
+  }
+  r.lcm_log = lcmLogPath(r.lcm_url_in);
+  r.quiet = a.flag("quiet");
+  r.progress = a.flag("progress");
+  return r;
+}
+
+// What a run writes, and the LCM publisher: opened before the source, finished at the end.
+struct RunOutputs {
+  explicit RunOutputs(OutputFiles& f) : files(f) {}
+  OutputFiles& files;
+  std::shared_ptr<TrajectorySink> traj;
+  std::shared_ptr<StatsCsvSink> stats;
+  std::shared_ptr<OnlineTuner*> tuner_slot = std::make_shared<OnlineTuner*>(nullptr);
+  std::shared_ptr<ParamsVersionSink> params;
+  std::shared_ptr<TrajectoryCollector> collector = std::make_shared<TrajectoryCollector>();
+#ifdef RGBDVO_HAVE_LCM
+  std::shared_ptr<LcmPublisher> publisher;
+#endif
+};
+
+// Outputs against inputs and each other: resolved paths, refused (exit 2) when two coincide.
+void checkOutputPaths(const cli::Args& a, const RunSetup& r, OutputFiles& outputs) {
+  addRunInputs(outputs, r.spec, a.has("config") ? a.get("config") : "", a.has("params") ? a.get("params") : "",
+               a.has("gt") ? a.get("gt") : "", r.so.camera_file);
+  outputs.addOutput("--trajectory", r.traj_path);
+  if (a.has("stats")) outputs.addOutput("--stats", a.get("stats"));
+  if (!r.params_log.empty()) outputs.addOutput("the parameter log", r.params_log);
+  if (!r.lcm_log.empty()) outputs.addOutput("the LCM log", r.lcm_log, lcmLogAppends(r.lcm_url_in));
+  if (const std::string lf = log::filePath(); !lf.empty()) outputs.addOutput("--log-file", lf, true);
+  outputs.check();
+}
+
+// Ground truth given by the user: a regular file, read now (a FIFO or /dev/zero never ends).
+GroundTruth userGroundTruth(const cli::Args& a) {
+  GroundTruth gt;
+  if (a.has("gt")) {
+    const std::string g = a.get("gt");
+    if (const std::string why = regularFileProblem(g); !why.empty()) throw cli::UsageError("--gt " + g + ": " + why);
+    gt = GroundTruth{readTumTrajectory(g), g};
+    if (gt.traj.empty()) throw std::runtime_error("--gt " + g + ": no poses in the file");
+  }
+  return gt;
+}
+
+// LCM before the outputs and the source: an unreachable URL should fail before any frame is read.
+void openPublisher(const cli::Args& a, const RunSetup& r, RunOutputs& o) {
+  if (a.has("lcm") && a.get("lcm").empty())
+    throw cli::UsageError("--lcm '': expected a URL (memq://, udpm://ADDR:PORT?ttl=N, file://LOG?mode=w); "
+                          "leave --lcm out to publish nothing");
+  const std::string lcm_url = r.lcm_log.empty() ? r.lcm_url_in : withLogPath(r.lcm_url_in, o.files.writePath(r.lcm_log));
+#ifdef RGBDVO_HAVE_LCM
+  if (!lcm_url.empty()) {
+    const RunConfig& cfg = r.cfg;
+    LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel, cfg.info_channel};
+    o.publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
+    o.publisher->setBodyFrame(cfg.T_body_camera);
+    // Losing the network is loud: the first failure and each recovery are logged at once.
+    o.publisher->onStateChange([](const std::string& m) { log::warning(m); });
+    o.publisher->setHostUtime(cfg.lcm_host_utime);
+  }
+#else
+  if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
+#endif
+}
+
+// Outputs before the source: an unwritable path is a usage error found at once. Each is
+// written under a temporary name (OutputFiles) and renamed into place when the run ends, so a
+// run that fails before its first frame leaves every file that was there as it was.
+void openOutputs(const RunSetup& r, RunOutputs& o) {
+  auto openOutput = [&](auto make) {
+    try {
+      return make();
+    } catch (const OpenForWritingError& e) {
+      throw cli::UsageError(e.what());
+    }
+  };
+  o.traj = openOutput([&] { return std::make_shared<TrajectorySink>(r.traj_path, o.files.writePath(r.traj_path)); });
+  if (r.has_stats)
+    o.stats = openOutput([&] { return std::make_shared<StatsCsvSink>(r.stats_path, o.files.writePath(r.stats_path)); });
+  if (!r.params_log.empty()) {
+    o.params = openOutput([&] {
+      return std::make_shared<ParamsVersionSink>(
+          r.params_log, [slot = o.tuner_slot](int v) { return *slot ? (*slot)->paramsForVersion(v) : std::nullopt; },
+          o.files.writePath(r.params_log));
+    });
+  }
+}
+
+// The sinks of a run, in order: trajectory, stats, parameter log, LCM, collector, log, progress.
+void attachSinks(Runtime& rt, const RunSetup& r, RunOutputs& o) {
+  rt.addSink(o.traj);
+  if (o.stats) rt.addSink(o.stats);
+  if (o.params) rt.addSink(o.params);
+#ifdef RGBDVO_HAVE_LCM
+  if (o.publisher) {
+    // Every knob that runs: the paper's theta first (what older readers take), then the method by
+    // name and the rest of the table in its order.
+    std::string knobs;
+    for (const ParamSpec& s : paramTable()) {
+      std::ostringstream v;
+      if (std::string(s.name) == "method") v << (r.params.vo_method() == VoMethod::kKeyframe ? "keyframe" : "paper");
+      else v << std::setprecision(10) << getParam(r.params, s);
+      knobs += (knobs.empty() ? "" : " ") + std::string(s.name) + "=" + v.str();
+    }
+    o.publisher->publishInfo(rt.source().describe(), knobs);
+    rt.addSink(std::make_shared<LcmSink>(o.publisher));
+  }
+#endif
+  rt.addSink(o.collector);
+  rt.addSink(std::make_shared<LogSink>(std::cerr));
+  if (!r.quiet && (r.progress || cli::stderrIsTty())) {
+    // Live sources have no total; a --frames limit caps a replay's.
+    int64_t total = rt.source().isLive() ? -1 : rt.source().frameCount();
+    if (total >= 0 && r.frames > 0) total = std::min<int64_t>(total, r.frames);
+    rt.addSink(std::make_shared<ProgressSink>(std::cerr, total, cli::stderrIsTty()));
+  }
+}
+
+// Stop signals: the first one requests a clean stop of the runtime (once it runs), a second one
+// exits at once.
+class RunStopper {
+ public:
+  explicit RunStopper(OutputFiles& outputs)
+      : stopper_([this, &outputs](int) {
+          // A second signal means the user does not want to wait for the frame in hand: every
+          // output is already flushed line by line, so leaving at once loses nothing written.
+          if (n_signals_.fetch_add(1) > 0) {
+            std::fputs("rgbdvo run: second signal: exiting now\n", stderr);
+            try {
+              outputs.commit();  // every line is flushed: what was written is put in place
+            } catch (...) {
+            }
+            std::_Exit(130);
+          }
+          stop_flag_.store(true);
+          std::lock_guard<std::mutex> lk(rt_mu_);
+          if (rt_ptr_) rt_ptr_->requestStop();
+        }) {}
+
+  // The run loop: the runtime is stoppable by a signal while it runs.
+  RunSummary run(Runtime& rt) {
+    {
+      std::lock_guard<std::mutex> lk(rt_mu_);
+      rt_ptr_ = &rt;
+    }
+    if (stop_flag_.load()) rt.requestStop();
+    RunSummary s = rt.run();
+    {
+      std::lock_guard<std::mutex> lk(rt_mu_);
+      rt_ptr_ = nullptr;
+    }
+    return s;
+  }
+  int signalReceived() const { return stopper_.signalReceived(); }
+
+ private:
+  std::atomic<bool> stop_flag_{false};
+  // The runtime the watcher thread may stop; the mutex keeps it alive while the watcher uses it
+  // (an atomic pointer alone let the watcher call requestStop on a runtime being destroyed).
+  std::mutex rt_mu_;
+  Runtime* rt_ptr_ = nullptr;
+  std::atomic<int> n_signals_{0};
+  SignalStopper stopper_;  // last: its watcher thread uses the members above
+};
+
+// The exit rule: why a run that did not fail outright still failed ("" when it did not): no
+// frame produced a pose, or more than one frame and none tracked. A stopped run is never one.
+std::string runFailure(const RunSummary& s, uint64_t poses_written) {
+  if (s.failed) return s.failure;
+  if (s.stopped) return "";
+  const auto ok = s.by_status.find(VoStatus::kSuccess);
+  if (poses_written == 0)
+    return "no frame produced a pose (" + std::to_string(s.counters.captured) + " captured, " +
+           std::to_string(s.counters.skipped) + " skipped as bad input, " + std::to_string(s.counters.processed) +
+           " processed)";
+  if (s.counters.processed > 1 && (ok == s.by_status.end() || ok->second == 0))
+    return "no frame was tracked: " + std::to_string(s.counters.processed) + " processed, none SUCCESS (" +
+           statusCounts(s) + ")";
+  return "";
+}
+
+// Closes the files (a failing close is reported too) and decides what happens to them: a run
+// that produced frames (or ended cleanly) puts its files in place; one that fails before any
+// frame keeps the previous files. Returns the run's fatal error, "" when none.
+std::string finishOutputs(RunSummary& s, RunOutputs& o) {
+  try {
+    o.traj->close();
+  } catch (const std::exception& e) {
+    if (!s.failed) s.failed = true, s.failure = e.what();
+  }
+#ifdef RGBDVO_HAVE_LCM
+  if (o.publisher && !s.failed)
+    if (const std::string e = o.publisher->writeError(); !e.empty()) s.failed = true, s.failure = e;
+#endif
+  std::string fatal = runFailure(s, o.traj->posesWritten());
+  if (fatal.empty() || s.counters.processed > 0) {
+    try {
+      o.files.commit();
+    } catch (const std::exception& e) {
+      if (fatal.empty()) fatal = e.what();
+    }
+  } else {
+    o.files.discard();
+  }
+  return fatal;
+}
+
+// The summary, in one console write (a closed stdout drops it, counted, see log::console).
+// Messages that never reached LCM are the "LCM unreachable" of the exit codes: `fatal` when no
+// other error was.
+void printSummary(const Runtime& rt, const RunSummary& s, const RunSetup& r, RunOutputs& o, OnlineTuner* tuner,
+                  const GroundTruth& gt, std::string& fatal) {
+  std::ostringstream out;
+  out << "source:     " << rt.source().describe() << "\n";
+  printRunSummary(out, s);
+#ifdef RGBDVO_HAVE_LCM
+  if (o.publisher) {
+    const PublisherStats ps = o.publisher->stats();
+    out << "lcm:        " << ps.published << " messages published to " << r.lcm_url_in << " (" << ps.dropped_full
+              << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
+    if (ps.publish_errors > 0 && fatal.empty())
+      fatal = "LCM " + r.lcm_url_in + ": " + std::to_string(ps.publish_errors) + " of " +
+              std::to_string(ps.published + ps.publish_errors) + " messages could not be published";
+  }
+#endif
+  if (tuner) {
+    tuner->shutdown();
+    printOnlineSummary(out, *tuner);
+    if (!r.params_log.empty()) out << "params log: " << r.params_log << "\n";
+  }
+  // What is on disk, never more: the count of whole lines that reached the file.
+  out << "trajectory: " << r.traj_path << " (" << o.traj->posesWritten() << " poses)\n";
+  printAccuracy(out, o.collector->trajectory(), gt);
+  log::console(std::cout, out.str());
+  if (const unsigned long long d = log::consoleDrops(); d > 0)
+    log::fileOnly(log::Level::kWarning, "rgbdvo run: " + std::to_string(d) + " console writes dropped (closed stdout/stderr)");
+}
+
 }  // namespace
 
 static int runCommand(const std::vector<std::string>& argv) {
@@ -145,288 +471,44 @@ static int runCommand(const std::vector<std::string>& argv) {
               {"source", "config", "params", "method", "trajectory", "stats", "lcm", "camera", "seed", "frames", "gt", "queue",
                "online-fitness"});
   if (!a.positional().empty()) throw cli::UsageError("unexpected argument '" + a.positional()[0] + "'");
+  const RunSetup r = parseRunOptions(a);
+  OutputFiles files;
+  checkOutputPaths(a, r, files);
+  GroundTruth gt = userGroundTruth(a);
+  // Signals first: from here on SIGINT/SIGTERM/SIGHUP request a clean stop instead of killing us.
+  RunStopper stopper(files);
+  RunOutputs o(files);
+  openPublisher(a, r, o);
+  openOutputs(r, o);
 
-  // Every setting is checked before any source, bus or output is opened: a usage or config
-  // error exits 2 at once, whatever section it is in.
-  RunConfig cfg;
-  if (a.has("config")) cfg = loadRunConfig(a.get("config"));
-  const std::string spec = a.get("source", cfg.source);
-  if (spec.empty()) throw cli::UsageError("missing --source (or `source:` in --config)");
-  const std::string traj_path = a.require("trajectory");
-
-  VoParams params = cfg.params;
-  if (a.has("params")) params = resolveParams(a.get("params"), params);
-  if (a.has("method")) {
-    VoMethod m;
-    if (!parseMethod(a.get("method"), &m)) throw cli::UsageError("--method = '" + a.get("method") + "': expected keyframe or paper");
-    selectMethod(&params, m);
-  }
-  SourceOptions so;
-  if (a.has("seed")) {
-    const uint64_t seed = a.getUnsigned64("seed", 0);
-    params.seed = seed;
-    so.seed = seed;
-  }
-  if (const std::string e = validate(params); !e.empty()) throw cli::UsageError("parameters: " + e);
-  const long long frames = a.getInt("frames", 0, 0, std::numeric_limits<int>::max());
-  so.frames = static_cast<int>(frames);
-  bool camera_from_cli = false;
-  if (a.has("camera")) {
-    const std::string c = a.get("camera");
-    camera_from_cli = true;
-    if (std::filesystem::exists(c) || c.find(".yaml") != std::string::npos || c.find(".yml") != std::string::npos) {
-      so.camera_file = c;
-      loadCameraFile(c);  // ConfigError (exit 2) now rather than from inside the source
-    } else {
-      try {
-        CameraIntrinsics::preset(c);
-      } catch (const std::invalid_argument& e) {
-        throw cli::UsageError(std::string("--camera: ") + e.what());
-      }
-      so.camera_preset = c;
-    }
-  }
-  RuntimeOptions ro;
-  ro.queue_capacity = static_cast<size_t>(a.getInt("queue", cfg.queue_capacity, 1, 1000));
-  ro.realtime = a.flag("realtime") || cfg.realtime;
-  // A recording (.oni) follows the replay rule of every other source: every frame as fast as the
-  // VO goes, at the recorded rate only with --realtime (an explicit ?speed= in SPEC still wins).
-  so.playback_speed = ro.realtime ? 1.0 : 0.0;
-  ro.max_frames = static_cast<uint64_t>(frames);
-
-  const bool online = a.flag("online") || cfg.online_enabled;
-  if (a.has("online-fitness")) cfg.online_fitness = a.get("online-fitness");
-  const std::string cfg_name = a.has("config") ? a.get("config") + ": " : "";
-  auto checkedOnlineOptions = [&](const Trajectory& gt_traj) {
-    OnlineTunerOptions o;
-    try {
-      o = onlineOptions(cfg, gt_traj);
-    } catch (const std::invalid_argument& e) {
-      throw cli::UsageError(cfg_name + "online_tuner: " + e.what());
-    }
-    if (std::string e = o.validate(); !e.empty()) throw cli::UsageError(cfg_name + "online_tuner: " + e);
-    return o;
-  };
-  if (online) checkedOnlineOptions({});
-
-  // Outputs against inputs and each other: resolved paths, refused (exit 2) when two coincide.
-  const std::string lcm_url_in = a.has("lcm") ? a.get("lcm") : cfg.lcm_url;
-  std::string params_log;
-  if (online && a.has("stats")) {
-    params_log = a.get("stats");
-    if (params_log.size() > 4 && params_log.compare(params_log.size() - 4, 4, ".csv") == 0) params_log.resize(params_log.size() - 4);
-    params_log += ".params.csv";
-  }
-  OutputFiles outputs;
-  addRunInputs(outputs, spec, a.has("config") ? a.get("config") : "", a.has("params") ? a.get("params") : "",
-               a.has("gt") ? a.get("gt") : "", so.camera_file);
-  outputs.addOutput("--trajectory", traj_path);
-  if (a.has("stats")) outputs.addOutput("--stats", a.get("stats"));
-  if (!params_log.empty()) outputs.addOutput("the parameter log", params_log);
-  const std::string lcm_log = lcmLogPath(lcm_url_in);
-  if (!lcm_log.empty()) outputs.addOutput("the LCM log", lcm_log, lcmLogAppends(lcm_url_in));
-  if (const std::string lf = log::filePath(); !lf.empty()) outputs.addOutput("--log-file", lf, true);
-  outputs.check();
-
-  // Ground truth given by the user: a regular file, read now (a FIFO or /dev/zero never ends).
-  GroundTruth gt;
-  if (a.has("gt")) {
-    const std::string g = a.get("gt");
-    if (const std::string why = regularFileProblem(g); !why.empty()) throw cli::UsageError("--gt " + g + ": " + why);
-    gt = GroundTruth{readTumTrajectory(g), g};
-    if (gt.traj.empty()) throw std::runtime_error("--gt " + g + ": no poses in the file");
-  }
-
-  // Signals first: from here on SIGINT/SIGTERM request a clean stop instead of killing us.
-  std::atomic<bool> stop_flag{false};
-  // The runtime the watcher thread may stop; the mutex keeps it alive while the watcher uses it
-  // (an atomic pointer alone let the watcher call requestStop on a runtime being destroyed).
-  std::mutex rt_mu;
-  Runtime* rt_ptr = nullptr;
-  std::atomic<int> n_signals{0};
-  SignalStopper stopper([&](int) {
-    // A second signal means the user does not want to wait for the frame in hand: every output
-    // is already flushed line by line, so leaving at once loses nothing written.
-    if (n_signals.fetch_add(1) > 0) {
-      std::fputs("rgbdvo run: second signal: exiting now\n", stderr);
-      try {
-        outputs.commit();  // every line is flushed: what was written is put in place
-      } catch (...) {
-      }
-      std::_Exit(130);
-    }
-    stop_flag.store(true);
-    std::lock_guard<std::mutex> lk(rt_mu);
-    if (rt_ptr) rt_ptr->requestStop();
-  });
-
-  // LCM next: an unreachable URL should fail before any frame is read.
-  if (a.has("lcm") && a.get("lcm").empty())
-    throw cli::UsageError("--lcm '': expected a URL (memq://, udpm://ADDR:PORT?ttl=N, file://LOG?mode=w); "
-                          "leave --lcm out to publish nothing");
-  const std::string lcm_url = lcm_log.empty() ? lcm_url_in : withLogPath(lcm_url_in, outputs.writePath(lcm_log));
-#ifdef RGBDVO_HAVE_LCM
-  std::shared_ptr<LcmPublisher> publisher;
-  if (!lcm_url.empty()) {
-    LcmChannels ch{cfg.pose_channel, cfg.odometry_channel, cfg.tuning_channel, cfg.info_channel};
-    publisher = std::make_shared<LcmPublisher>(LcmBus::open(lcm_url), ch);
-    publisher->setBodyFrame(cfg.T_body_camera);
-    // Losing the network is loud: the first failure and each recovery are logged at once.
-    publisher->onStateChange([](const std::string& m) { log::warning(m); });
-    publisher->setHostUtime(cfg.lcm_host_utime);
-  }
-#else
-  if (!lcm_url.empty()) throw std::runtime_error("--lcm " + lcm_url + ": this build has no LCM (configure with -DRGBDVO_WITH_LCM=ON)");
-#endif
-
-  // Outputs before the source: an unwritable path is a usage error found at once. Each is
-  // written under a temporary name (OutputFiles) and renamed into place when the run ends, so a
-  // run that fails before its first frame leaves every file that was there as it was.
-  auto openOutput = [&](auto make) {
-    try {
-      return make();
-    } catch (const OpenForWritingError& e) {
-      throw cli::UsageError(e.what());
-    }
-  };
-  auto traj_sink = openOutput([&] { return std::make_shared<TrajectorySink>(traj_path, outputs.writePath(traj_path)); });
-  std::shared_ptr<StatsCsvSink> stats_sink;
-  if (a.has("stats"))
-    stats_sink = openOutput([&] { return std::make_shared<StatsCsvSink>(a.get("stats"), outputs.writePath(a.get("stats"))); });
-  auto tuner_slot = std::make_shared<OnlineTuner*>(nullptr);
-  std::shared_ptr<ParamsVersionSink> params_sink;
-  if (!params_log.empty()) {
-    params_sink = openOutput([&] {
-      return std::make_shared<ParamsVersionSink>(
-          params_log, [tuner_slot](int v) { return *tuner_slot ? (*tuner_slot)->paramsForVersion(v) : std::nullopt; },
-          outputs.writePath(params_log));
-    });
-  }
-
-  std::unique_ptr<FrameSource> source = openSource(spec, so);
-  const CameraIntrinsics camera = (!camera_from_cli && cfg.has_camera) ? cfg.camera : source->camera();
+  std::unique_ptr<FrameSource> source = openSource(r.spec, r.so);
+  const CameraIntrinsics camera = (!r.camera_from_cli && r.cfg.has_camera) ? r.cfg.camera : source->camera();
   if (const std::string e = camera.validate(); !e.empty()) throw std::runtime_error("camera: " + e);
-
   // Ground truth: --gt, else the source's own (a TUM folder's groundtruth.txt, a scenario's).
-  if (!a.has("gt")) gt = sourceGroundTruth(spec, *source, so.frames, so.seed);
+  if (!a.has("gt")) gt = sourceGroundTruth(r.spec, *source, r.so.frames, r.so.seed);
 
   OnlineTunerOptions online_opt;
-  if (online) {
-    online_opt = checkedOnlineOptions(gt.traj);
+  if (r.online) {
+    online_opt = checkedOnlineOptions(r, gt.traj);
     // The VO keeps one core: its AKAZE runs single-threaded, the tuner's job thread takes the other.
-    if (cfg.online_opencv_threads > 0) cv::setNumThreads(cfg.online_opencv_threads);
+    if (r.cfg.online_opencv_threads > 0) cv::setNumThreads(r.cfg.online_opencv_threads);
   }
   // With the tuner on, the live VO detects down to the bottom of its tau box (and selects by
   // response), so that a job never detects a window frame again.
-  Runtime rt(std::move(source), camera, online ? withDetectionFloor(params, online_opt) : params, ro);
+  Runtime rt(std::move(source), camera, r.online ? withDetectionFloor(r.params, online_opt) : r.params, r.ro);
   std::shared_ptr<OnlineTuner> tuner;
-  if (online) tuner = attachOnlineTuner(rt, params, online_opt);
-  *tuner_slot = tuner.get();
-  auto collector = std::make_shared<TrajectoryCollector>();
-  rt.addSink(traj_sink);
-  if (stats_sink) rt.addSink(stats_sink);
-  if (params_sink) rt.addSink(params_sink);
-#ifdef RGBDVO_HAVE_LCM
-  if (publisher) {
-    // Every knob that runs: the paper's theta first (what older readers take), then the method by
-    // name and the rest of the table in its order.
-    std::string knobs;
-    for (const ParamSpec& s : paramTable()) {
-      std::ostringstream v;
-      if (std::string(s.name) == "method") v << (params.vo_method() == VoMethod::kKeyframe ? "keyframe" : "paper");
-      else v << std::setprecision(10) << getParam(params, s);
-      knobs += (knobs.empty() ? "" : " ") + std::string(s.name) + "=" + v.str();
-    }
-    publisher->publishInfo(rt.source().describe(), knobs);
-    rt.addSink(std::make_shared<LcmSink>(publisher));
-  }
-#endif
-  rt.addSink(collector);
-  rt.addSink(std::make_shared<LogSink>(std::cerr));
-  if (!a.flag("quiet") && (a.flag("progress") || cli::stderrIsTty())) {
-    // Live sources have no total; a --frames limit caps a replay's.
-    int64_t total = rt.source().isLive() ? -1 : rt.source().frameCount();
-    if (total >= 0 && frames > 0) total = std::min<int64_t>(total, frames);
-    rt.addSink(std::make_shared<ProgressSink>(std::cerr, total, cli::stderrIsTty()));
-  }
-  log::info("rgbdvo " + std::string(kVersion) + " run: " + rt.source().describe() + ", trajectory " + traj_path +
-            (lcm_url_in.empty() ? "" : ", LCM " + lcm_url_in));
+  if (r.online) tuner = attachOnlineTuner(rt, r.params, online_opt);
+  *o.tuner_slot = tuner.get();
+  attachSinks(rt, r, o);
+  log::info("rgbdvo " + std::string(kVersion) + " run: " + rt.source().describe() + ", trajectory " + r.traj_path +
+            (r.lcm_url_in.empty() ? "" : ", LCM " + r.lcm_url_in));
 
-  {
-    std::lock_guard<std::mutex> lk(rt_mu);
-    rt_ptr = &rt;
-  }
-  if (stop_flag.load()) rt.requestStop();
-  RunSummary s = rt.run();
-  {
-    std::lock_guard<std::mutex> lk(rt_mu);
-    rt_ptr = nullptr;
-  }
+  RunSummary s = stopper.run(rt);
   if (stopper.signalReceived())
     log::console(std::cerr, "rgbdvo run: " + sigName(stopper.signalReceived()) + ": stopped after " +
                                 std::to_string(s.counters.processed) + " frames; outputs flushed\n");
-  // Close the files now, so that a failing close is reported too.
-  try {
-    traj_sink->close();
-  } catch (const std::exception& e) {
-    if (!s.failed) s.failed = true, s.failure = e.what();
-  }
-
-  // The outcome decides what happens to the outputs: a run that produced frames (or ended
-  // cleanly) puts its files in place; one that fails before any frame keeps the previous files.
-  std::string fatal;
-#ifdef RGBDVO_HAVE_LCM
-  if (publisher && !s.failed)
-    if (const std::string e = publisher->writeError(); !e.empty()) s.failed = true, s.failure = e;
-#endif
-  if (s.failed) {
-    fatal = s.failure;
-  } else if (!s.stopped) {
-    const auto ok = s.by_status.find(VoStatus::kSuccess);
-    if (traj_sink->posesWritten() == 0)
-      fatal = "no frame produced a pose (" + std::to_string(s.counters.captured) + " captured, " +
-              std::to_string(s.counters.skipped) + " skipped as bad input, " + std::to_string(s.counters.processed) +
-              " processed)";
-    else if (s.counters.processed > 1 && (ok == s.by_status.end() || ok->second == 0))
-      fatal = "no frame was tracked: " + std::to_string(s.counters.processed) + " processed, none SUCCESS (" +
-              statusCounts(s) + ")";
-  }
-  if (fatal.empty() || s.counters.processed > 0) {
-    try {
-      outputs.commit();
-    } catch (const std::exception& e) {
-      if (fatal.empty()) fatal = e.what();
-    }
-  } else {
-    outputs.discard();
-  }
-
-  // The summary goes out in one console write (a closed stdout drops it, counted, see log::console).
-  std::ostringstream out;
-  out << "source:     " << rt.source().describe() << "\n";
-  printRunSummary(out, s);
-#ifdef RGBDVO_HAVE_LCM
-  if (publisher) {
-    const PublisherStats ps = publisher->stats();
-    out << "lcm:        " << ps.published << " messages published to " << lcm_url_in << " (" << ps.dropped_full
-              << " dropped: queue full, " << ps.publish_errors << " publish errors)\n";
-    // Messages that never reached LCM: the "LCM unreachable" of the exit codes, the outputs kept.
-    if (ps.publish_errors > 0 && fatal.empty())
-      fatal = "LCM " + lcm_url_in + ": " + std::to_string(ps.publish_errors) + " of " +
-              std::to_string(ps.published + ps.publish_errors) + " messages could not be published";
-  }
-#endif
-  if (tuner) {
-    tuner->shutdown();
-    printOnlineSummary(out, *tuner);
-    if (!params_log.empty()) out << "params log: " << params_log << "\n";
-  }
-  // What is on disk, never more: the count of whole lines that reached the file.
-  out << "trajectory: " << traj_path << " (" << traj_sink->posesWritten() << " poses)\n";
-  printAccuracy(out, collector->trajectory(), gt);
-  log::console(std::cout, out.str());
-  if (const unsigned long long d = log::consoleDrops(); d > 0)
-    log::fileOnly(log::Level::kWarning, "rgbdvo run: " + std::to_string(d) + " console writes dropped (closed stdout/stderr)");
+  std::string fatal = finishOutputs(s, o);
+  printSummary(rt, s, r, o, tuner.get(), gt, fatal);
   if (!fatal.empty()) throw std::runtime_error(fatal);
   return 0;
 }
