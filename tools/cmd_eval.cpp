@@ -170,41 +170,41 @@ void plot(const std::string& out_png, const Trajectory& gt, const Trajectory& es
     throw std::runtime_error("--plot: " + python + " " + script + " failed (exit " + std::to_string(rc) + "), " + out_png + " not written");
 }
 
-int runEval(const std::vector<std::string>& argv) {
-  if (cli::wantsHelp(argv)) {
-    std::cout << kHelp;
-    return 0;
-  }
-  const cli::Args args(argv, {"json", "all-pairs"}, {"gt", "est", "delta-frames", "delta-seconds", "max-dt", "plot", "rpe-error"});
-  if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional().front() + "' (see --help)");
-  const std::string gt_path = args.require("gt"), est_path = args.require("est");
-  if (args.has("delta-frames") && args.has("delta-seconds")) throw cli::UsageError("give --delta-frames or --delta-seconds, not both");
-  const double max_dt = args.getDouble("max-dt", 0.02);
-  if (!(max_dt >= 0) || !std::isfinite(max_dt)) throw cli::UsageError("--max-dt = " + args.get("max-dt") + ": expected seconds >= 0");
-  const bool by_time = args.has("delta-seconds");
-  const long long delta_frames = args.getInt("delta-frames", kRpeDeltaFrames);
-  const double delta_s = args.getDouble("delta-seconds", 1.0);
-  if (!by_time && delta_frames < 1) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": expected an integer >= 1");
-  if (by_time && !(delta_s > 0 && std::isfinite(delta_s))) throw cli::UsageError("--delta-seconds = " + args.get("delta-seconds") + ": expected seconds > 0");
-  if (args.flag("all-pairs") && by_time) throw cli::UsageError("--all-pairs applies to --delta-frames only");
-  const std::string rpe_error_name = args.get("rpe-error", "paper");
-  if (rpe_error_name != "paper" && rpe_error_name != "tum-script")
-    throw cli::UsageError("--rpe-error = '" + rpe_error_name + "': expected paper or tum-script");
-  const RpeError rpe_error = rpe_error_name == "paper" ? RpeError::kPaper : RpeError::kTumScript;
-  if (delta_frames > 1000000000LL) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": too large");
+// The options of `rgbdvo eval`, checked.
+struct EvalOptions {
+  std::string gt_path, est_path, rpe_error_name;
+  double max_dt = 0.02, delta_s = 1.0;
+  bool by_time = false, all_pairs = false;
+  long long delta_frames = kRpeDeltaFrames;
+  RpeError rpe_error = RpeError::kPaper;
+};
 
-  if (args.has("plot")) {
-    // The plot is the one output: never one of the inputs.
-    OutputFiles files;
-    files.addInput("--gt", gt_path);
-    files.addInput("--est", est_path);
-    files.addOutput("--plot", args.get("plot"), true);
-    files.check();
-  }
-  const Trajectory gt = readTumTrajectory(gt_path);
-  const Trajectory est = readTumTrajectory(est_path);
-  // Association pairs each ground-truth pose with the estimate nearest in time: an estimate out of
-  // order or with a stamp twice would be matched twice (a duplicate counted twice in the ATE).
+EvalOptions parseEvalOptions(const cli::Args& args) {
+  EvalOptions o;
+  if (!args.positional().empty()) throw cli::UsageError("unexpected argument '" + args.positional().front() + "' (see --help)");
+  o.gt_path = args.require("gt");
+  o.est_path = args.require("est");
+  if (args.has("delta-frames") && args.has("delta-seconds")) throw cli::UsageError("give --delta-frames or --delta-seconds, not both");
+  o.max_dt = args.getDouble("max-dt", 0.02);
+  if (!(o.max_dt >= 0) || !std::isfinite(o.max_dt)) throw cli::UsageError("--max-dt = " + args.get("max-dt") + ": expected seconds >= 0");
+  o.by_time = args.has("delta-seconds");
+  o.delta_frames = args.getInt("delta-frames", kRpeDeltaFrames);
+  o.delta_s = args.getDouble("delta-seconds", 1.0);
+  if (!o.by_time && o.delta_frames < 1) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": expected an integer >= 1");
+  if (o.by_time && !(o.delta_s > 0 && std::isfinite(o.delta_s))) throw cli::UsageError("--delta-seconds = " + args.get("delta-seconds") + ": expected seconds > 0");
+  o.all_pairs = args.flag("all-pairs");
+  if (o.all_pairs && o.by_time) throw cli::UsageError("--all-pairs applies to --delta-frames only");
+  o.rpe_error_name = args.get("rpe-error", "paper");
+  if (o.rpe_error_name != "paper" && o.rpe_error_name != "tum-script")
+    throw cli::UsageError("--rpe-error = '" + o.rpe_error_name + "': expected paper or tum-script");
+  o.rpe_error = o.rpe_error_name == "paper" ? RpeError::kPaper : RpeError::kTumScript;
+  if (o.delta_frames > 1000000000LL) throw cli::UsageError("--delta-frames = " + args.get("delta-frames") + ": too large");
+  return o;
+}
+
+// Association pairs each ground-truth pose with the estimate nearest in time: an estimate out of
+// order or with a stamp twice would be matched twice (a duplicate counted twice in the ATE).
+void checkIncreasingStamps(const Trajectory& est, const std::string& est_path) {
   for (size_t i = 1; i < est.size(); ++i)
     if (!(est[i].t_s > est[i - 1].t_s)) {
       std::ostringstream os;
@@ -213,56 +213,82 @@ int runEval(const std::vector<std::string>& argv) {
          << "): expected strictly increasing timestamps";
       throw std::runtime_error(os.str());
     }
-  const AteResult ate = computeAte(gt, est, max_dt);
-  const RpeResult rpe = by_time ? computeRpeSeconds(gt, est, delta_s, max_dt, rpe_error)
-                                : computeRpeFrames(gt, est, static_cast<int>(delta_frames), max_dt, args.flag("all-pairs"), rpe_error);
-  std::ostringstream label;
-  if (by_time) label << delta_s << " s";
-  else label << delta_frames << (delta_frames == 1 ? " frame" : " frames") << (args.flag("all-pairs") ? ", all pairs" : "");
-  if (rpe_error == RpeError::kTumScript) label << ", evaluate_rpe.py error";
+}
 
-  if (args.flag("json")) {
-    const Eigen::Quaterniond q(ate.T_gt_est.linear());
-    const Eigen::Vector3d t = ate.T_gt_est.translation();
-    std::ostringstream o;
-    o << "{\"gt\": " << jsonString(gt_path) << ", \"est\": " << jsonString(est_path)
-      << ", \"gt_poses\": " << gt.size() << ", \"est_poses\": " << est.size() << ", \"max_dt_s\": " << num(max_dt)
-      << ", \"matched_poses\": " << ate.matched
-      << ", \"ate_rmse_m\": " << num(ate.rmse_m) << ", \"ate_mean_m\": " << num(ate.mean_m)
-      << ", \"ate_median_m\": " << num(ate.median_m) << ", \"ate_min_m\": " << num(ate.min_m)
-      << ", \"ate_max_m\": " << num(ate.max_m) << ", \"ate_rot_rmse_deg\": " << num(ate.rot_rmse_deg)
-      << ", \"rpe_delta\": " << (by_time ? num(delta_s) : std::to_string(delta_frames))
-      << ", \"rpe_delta_unit\": \"" << (by_time ? "s" : "frames") << "\""
-      << ", \"rpe_all_pairs\": " << (args.flag("all-pairs") ? "true" : "false")
-      << ", \"rpe_error\": \"" << rpe_error_name << "\""
-      << ", \"rpe_pairs\": " << rpe.pairs << ", \"rpe_trans_rmse_m\": " << num(rpe.trans_rmse_m)
-      << ", \"rpe_trans_mean_m\": " << num(rpe.trans_mean_m) << ", \"rpe_trans_max_m\": " << num(rpe.trans_max_m)
-      << ", \"rpe_rot_rmse_deg\": " << num(rpe.rot_rmse_deg) << ", \"rpe_rot_mean_deg\": " << num(rpe.rot_mean_deg)
-      << ", \"rpe_rot_max_deg\": " << num(rpe.rot_max_deg)
-      << ", \"T_gt_est\": {\"t\": [" << num(t.x()) << ", " << num(t.y()) << ", " << num(t.z()) << "], \"q_xyzw\": ["
-      << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << ", " << num(q.w()) << "]}}";
-    std::cout << o.str() << std::endl;
-  } else {
-    char b[512];
-    std::cout << "ground truth  " << gt_path << " (" << gt.size() << " poses)\n"
-              << "estimate      " << est_path << " (" << est.size() << " poses)\n";
-    std::snprintf(b, sizeof b, "matched       %zu poses (|dt| <= %g s)\n", ate.matched, max_dt);
-    std::cout << b;
-    std::snprintf(b, sizeof b,
-                  "ATE  rmse %.6f m  mean %.6f  median %.6f  min %.6f  max %.6f  (rotation rmse %.3f deg; SE(3) alignment, no scale)\n",
-                  ate.rmse_m, ate.mean_m, ate.median_m, ate.min_m, ate.max_m, ate.rot_rmse_deg);
-    std::cout << b;
-    std::snprintf(b, sizeof b, "RPE  %s: %zu pairs  trans rmse %.6f m  mean %.6f  max %.6f  rot rmse %.3f deg  mean %.3f  max %.3f\n",
-                  label.str().c_str(), rpe.pairs, rpe.trans_rmse_m, rpe.trans_mean_m, rpe.trans_max_m, rpe.rot_rmse_deg,
-                  rpe.rot_mean_deg, rpe.rot_max_deg);
-    std::cout << b << std::flush;
+void printJson(const EvalOptions& e, const Trajectory& gt, const Trajectory& est, const AteResult& ate, const RpeResult& rpe) {
+  const Eigen::Quaterniond q(ate.T_gt_est.linear());
+  const Eigen::Vector3d t = ate.T_gt_est.translation();
+  std::ostringstream o;
+  o << "{\"gt\": " << jsonString(e.gt_path) << ", \"est\": " << jsonString(e.est_path)
+    << ", \"gt_poses\": " << gt.size() << ", \"est_poses\": " << est.size() << ", \"max_dt_s\": " << num(e.max_dt)
+    << ", \"matched_poses\": " << ate.matched
+    << ", \"ate_rmse_m\": " << num(ate.rmse_m) << ", \"ate_mean_m\": " << num(ate.mean_m)
+    << ", \"ate_median_m\": " << num(ate.median_m) << ", \"ate_min_m\": " << num(ate.min_m)
+    << ", \"ate_max_m\": " << num(ate.max_m) << ", \"ate_rot_rmse_deg\": " << num(ate.rot_rmse_deg)
+    << ", \"rpe_delta\": " << (e.by_time ? num(e.delta_s) : std::to_string(e.delta_frames))
+    << ", \"rpe_delta_unit\": \"" << (e.by_time ? "s" : "frames") << "\""
+    << ", \"rpe_all_pairs\": " << (e.all_pairs ? "true" : "false")
+    << ", \"rpe_error\": \"" << e.rpe_error_name << "\""
+    << ", \"rpe_pairs\": " << rpe.pairs << ", \"rpe_trans_rmse_m\": " << num(rpe.trans_rmse_m)
+    << ", \"rpe_trans_mean_m\": " << num(rpe.trans_mean_m) << ", \"rpe_trans_max_m\": " << num(rpe.trans_max_m)
+    << ", \"rpe_rot_rmse_deg\": " << num(rpe.rot_rmse_deg) << ", \"rpe_rot_mean_deg\": " << num(rpe.rot_mean_deg)
+    << ", \"rpe_rot_max_deg\": " << num(rpe.rot_max_deg)
+    << ", \"T_gt_est\": {\"t\": [" << num(t.x()) << ", " << num(t.y()) << ", " << num(t.z()) << "], \"q_xyzw\": ["
+    << num(q.x()) << ", " << num(q.y()) << ", " << num(q.z()) << ", " << num(q.w()) << "]}}";
+  std::cout << o.str() << std::endl;
+}
+
+void printText(const EvalOptions& e, const Trajectory& gt, const Trajectory& est, const AteResult& ate, const RpeResult& rpe,
+               const std::string& label) {
+  char b[512];
+  std::cout << "ground truth  " << e.gt_path << " (" << gt.size() << " poses)\n"
+            << "estimate      " << e.est_path << " (" << est.size() << " poses)\n";
+  std::snprintf(b, sizeof b, "matched       %zu poses (|dt| <= %g s)\n", ate.matched, e.max_dt);
+  std::cout << b;
+  std::snprintf(b, sizeof b,
+                "ATE  rmse %.6f m  mean %.6f  median %.6f  min %.6f  max %.6f  (rotation rmse %.3f deg; SE(3) alignment, no scale)\n",
+                ate.rmse_m, ate.mean_m, ate.median_m, ate.min_m, ate.max_m, ate.rot_rmse_deg);
+  std::cout << b;
+  std::snprintf(b, sizeof b, "RPE  %s: %zu pairs  trans rmse %.6f m  mean %.6f  max %.6f  rot rmse %.3f deg  mean %.3f  max %.3f\n",
+                label.c_str(), rpe.pairs, rpe.trans_rmse_m, rpe.trans_mean_m, rpe.trans_max_m, rpe.rot_rmse_deg,
+                rpe.rot_mean_deg, rpe.rot_max_deg);
+  std::cout << b << std::flush;
+}
+
+int runEval(const std::vector<std::string>& argv) {
+  if (cli::wantsHelp(argv)) {
+    std::cout << kHelp;
+    return 0;
   }
+  const cli::Args args(argv, {"json", "all-pairs"}, {"gt", "est", "delta-frames", "delta-seconds", "max-dt", "plot", "rpe-error"});
+  const EvalOptions e = parseEvalOptions(args);
+  if (args.has("plot")) {
+    // The plot is the one output: never one of the inputs.
+    OutputFiles files;
+    files.addInput("--gt", e.gt_path);
+    files.addInput("--est", e.est_path);
+    files.addOutput("--plot", args.get("plot"), true);
+    files.check();
+  }
+  const Trajectory gt = readTumTrajectory(e.gt_path);
+  const Trajectory est = readTumTrajectory(e.est_path);
+  checkIncreasingStamps(est, e.est_path);
+  const AteResult ate = computeAte(gt, est, e.max_dt);
+  const RpeResult rpe = e.by_time ? computeRpeSeconds(gt, est, e.delta_s, e.max_dt, e.rpe_error)
+                                  : computeRpeFrames(gt, est, static_cast<int>(e.delta_frames), e.max_dt, e.all_pairs, e.rpe_error);
+  std::ostringstream label;
+  if (e.by_time) label << e.delta_s << " s";
+  else label << e.delta_frames << (e.delta_frames == 1 ? " frame" : " frames") << (e.all_pairs ? ", all pairs" : "");
+  if (e.rpe_error == RpeError::kTumScript) label << ", evaluate_rpe.py error";
+
+  if (args.flag("json")) printJson(e, gt, est, ate, rpe);
+  else printText(e, gt, est, ate, rpe, label.str());
 
   if (args.has("plot")) {
     const std::string out = args.get("plot");
     char title[256];
-    std::snprintf(title, sizeof title, "%s vs %s: ATE %.4f m (%zu poses), RPE %.4f m / %.3f deg", fs::path(est_path).filename().c_str(),
-                  fs::path(gt_path).filename().c_str(), ate.rmse_m, ate.matched, rpe.trans_rmse_m, rpe.rot_rmse_deg);
+    std::snprintf(title, sizeof title, "%s vs %s: ATE %.4f m (%zu poses), RPE %.4f m / %.3f deg", fs::path(e.est_path).filename().c_str(),
+                  fs::path(e.gt_path).filename().c_str(), ate.rmse_m, ate.matched, rpe.trans_rmse_m, rpe.rot_rmse_deg);
     plot(out, gt, est, ate, rpe, "RPE over " + label.str(), title);
     std::cerr << "rgbdvo eval: wrote " << out << "\n";
   }

@@ -77,6 +77,27 @@ std::string secondLine(double t_s, const ListenerStats& st, const ListenerStats&
   return os.str();
 }
 
+// --channels P,O,T: at most three names; an empty item keeps the default.
+void applyChannels(const std::string& list, LcmChannels& ch) {
+  const auto parts = splitComma(list);
+  if (parts.size() > 3) throw cli::UsageError("--channels '" + list + "': expected at most 3 names POSE,ODOMETRY,TUNING");
+  if (parts.size() > 0 && !parts[0].empty()) ch.pose = parts[0];
+  if (parts.size() > 1 && !parts[1].empty()) ch.odometry = parts[1];
+  if (parts.size() > 2 && !parts[2].empty()) ch.tuning = parts[2];
+}
+
+// The summary line of key=value pairs; `end` is " end=log", " end=signal" or " end=limit".
+void printListenSummary(const ListenerStats& st, const char* end) {
+  std::cout << "summary: pose=" << st.n_pose << " odometry=" << st.n_odometry << " tuning=" << st.n_tuning
+            << " first_seq=" << (st.have_seq ? st.first_seq : -1) << " last_seq=" << (st.have_seq ? st.last_seq : -1)
+            << " gaps=" << st.gaps << " missing=" << st.missing << " out_of_order=" << st.out_of_order
+            << " decode_errors=" << st.decode_errors << " dropped=" << st.dropped_frames
+            << " skipped=" << st.skipped_frames << end << "\n";
+  if (st.decode_errors > 0)
+    std::cerr << "rgbdvo listen: warning: " << st.decode_errors << " malformed message(s) refused; the last: "
+              << st.last_decode_error << "\n";
+}
+
 }  // namespace
 
 static int listenCommand(const std::vector<std::string>& argv) {
@@ -97,13 +118,7 @@ static int listenCommand(const std::vector<std::string>& argv) {
   if (url.rfind("memq://", 0) == 0)
     throw cli::UsageError("--lcm " + url + ": memq:// is in-process only, a separate `rgbdvo listen` would "
                           "never receive anything; use udpm://... or file://LOG?mode=r");
-  if (a.has("channels")) {
-    const auto parts = splitComma(a.get("channels"));
-    if (parts.size() > 3) throw cli::UsageError("--channels '" + a.get("channels") + "': expected at most 3 names POSE,ODOMETRY,TUNING");
-    if (parts.size() > 0 && !parts[0].empty()) ch.pose = parts[0];
-    if (parts.size() > 1 && !parts[1].empty()) ch.odometry = parts[1];
-    if (parts.size() > 2 && !parts[2].empty()) ch.tuning = parts[2];
-  }
+  if (a.has("channels")) applyChannels(a.get("channels"), ch);
   const long long count = a.getInt("count", 0, 0, std::numeric_limits<long long>::max());
   const double duration = a.getDouble("duration", 0);
   if (count < 0) throw cli::UsageError("--count = " + std::to_string(count) + ": expected >= 0");
@@ -148,16 +163,7 @@ static int listenCommand(const std::vector<std::string>& argv) {
     if (count > 0 && st.n_odometry >= static_cast<uint64_t>(count)) break;
     if (duration > 0 && t_s >= duration) break;
   }
-  const ListenerStats st = listener.stats();
-  std::cout << "summary: pose=" << st.n_pose << " odometry=" << st.n_odometry << " tuning=" << st.n_tuning
-            << " first_seq=" << (st.have_seq ? st.first_seq : -1) << " last_seq=" << (st.have_seq ? st.last_seq : -1)
-            << " gaps=" << st.gaps << " missing=" << st.missing << " out_of_order=" << st.out_of_order
-            << " decode_errors=" << st.decode_errors << " dropped=" << st.dropped_frames
-            << " skipped=" << st.skipped_frames << (log_ended ? " end=log" : stop.load() ? " end=signal" : " end=limit")
-            << "\n";
-  if (st.decode_errors > 0)
-    std::cerr << "rgbdvo listen: warning: " << st.decode_errors << " malformed message(s) refused; the last: "
-              << st.last_decode_error << "\n";
+  printListenSummary(listener.stats(), log_ended ? " end=log" : stop.load() ? " end=signal" : " end=limit");
   return 0;
 }
 
