@@ -39,7 +39,6 @@ class Job;
 }
 class DistributedScorer;
 class LocalScorer;
-class ScoreBackend;
 
 /// Everything a tuning run is given (what `rgbdvo tune` parsed from its options).
 struct TuningSetup {
