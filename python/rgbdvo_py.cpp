@@ -219,13 +219,10 @@ std::vector<double> cppProcessSeconds(const CameraIntrinsics& cam, const VoParam
 
 }  // namespace
 
-PYBIND11_MODULE(_rgbdvo, m) {
-  m.doc() = "rgbdvo: RGB-D visual odometry (AKAZE + RANSAC/Kabsch, keyframe or the paper's method) on numpy arrays";
-  m.attr("__version__") = kVersion;
+namespace {
 
-  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
-  py::register_exception<SourceError>(m, "SourceError", PyExc_OSError);
-
+// Camera: intrinsics, presets, camera files.
+void bindCamera(py::module_& m) {
   py::class_<CameraIntrinsics>(m, "Camera", "Pinhole intrinsics and depth scale of a registered RGB-D camera.")
       .def(py::init([](double fx, double fy, double cx, double cy, int width, int height, double depth_scale,
                        std::array<double, 5> distortion, double rolling_shutter_ms) {
@@ -256,7 +253,10 @@ PYBIND11_MODULE(_rgbdvo, m) {
                ", cy=" + std::to_string(c.cy) + ", width=" + std::to_string(c.width) + ", height=" + std::to_string(c.height) +
                ", depth_scale=" + std::to_string(c.depth_scale) + ")";
       });
+}
 
+// Params: one attribute per row of the parameter table; the named sets.
+void bindParams(py::module_& m) {
   auto params = py::class_<VoParams>(m, "Params", "The odometry's parameters (rgbdvo's parameter table: one attribute per row).");
   params.def(py::init<>(), "The built-in defaults (keyframe method).")
       .def_static("names", [] {
@@ -291,7 +291,10 @@ PYBIND11_MODULE(_rgbdvo, m) {
         "A named parameter set (keyframe, manual, op1, op2) or a YAML file, as `rgbdvo run --params`.");
   m.def("default_params", [] { return resolveParams(kDefaultParams); }, "The parameters `rgbdvo run` uses when none are given.");
   m.def("config_dir", &configDir, "Where the shipped parameter sets are found.");
+}
 
+// Frame, Source and open_source: frames from TUM folders, renders and devices.
+void bindSources(py::module_& m) {
   py::class_<Frame>(m, "Frame", "One RGB-D frame as a source delivers it.")
       .def_readonly("seq", &Frame::seq)
       .def_readonly("utime", &Frame::utime, "Capture time of the colour image, microseconds.")
@@ -323,7 +326,10 @@ PYBIND11_MODULE(_rgbdvo, m) {
           return std::make_unique<PySource>(spec, o);
         }, py::arg("spec"), py::arg("camera") = "", py::arg("camera_file") = py::none(), py::arg("seed") = 0, py::arg("frames") = 0,
         "\"tum:DIR\", \"synth:NAME\" or \"openni2:...\", as `rgbdvo run --source`.");
+}
 
+// Result and Odometry: the odometry frame by frame.
+void bindOdometry(py::module_& m) {
   py::class_<PyResult>(m, "Result", "What Odometry.process returns for a frame.")
       .def_property_readonly("pose", [](const PyResult& r) { return toNumpy(r.r.T_world_cur); }, "Camera to world, 4x4.")
       .def_property_readonly("motion", [](const PyResult& r) { return toNumpy(r.r.T_ref_cur); }, "Current frame into the reference's, 4x4.")
@@ -363,7 +369,10 @@ PYBIND11_MODULE(_rgbdvo, m) {
         o.traj_.clear();
         o.next_seq_ = 0;
       });
+}
 
+// Trajectory: stamped poses, TUM files.
+void bindTrajectory(py::module_& m) {
   py::class_<Trajectory>(m, "Trajectory", "Stamped camera-to-world poses (TUM format on disk).")
       .def(py::init<>())
       .def_static("read_tum", [](const py::object& p) { return readTumTrajectory(pathArg(p)); }, py::arg("path"))
@@ -394,7 +403,10 @@ PYBIND11_MODULE(_rgbdvo, m) {
             for (int c = 0; c < 4; ++c) m(i, r, c) = t[i].T_world_cam.matrix()(r, c);
         return a;
       }, "Nx4x4.");
+}
 
+// ATE and RPE, as `rgbdvo eval`.
+void bindMetrics(py::module_& m) {
   py::class_<AteResult>(m, "AteResult", "Absolute trajectory error after SE(3) alignment (evo_ape -a).")
       .def_readonly("rmse_m", &AteResult::rmse_m)
       .def_readonly("mean_m", &AteResult::mean_m)
@@ -430,4 +442,21 @@ PYBIND11_MODULE(_rgbdvo, m) {
 
   m.def("_cpp_process_seconds", &cppProcessSeconds, py::arg("camera"), py::arg("params"), py::arg("frames"), py::arg("reps") = 1,
         "Benchmark baseline: Odometry::process over the frames in a C++ loop, wall seconds per repetition.");
+}
+
+}  // namespace
+
+PYBIND11_MODULE(_rgbdvo, m) {
+  m.doc() = "rgbdvo: RGB-D visual odometry (AKAZE + RANSAC/Kabsch, keyframe or the paper's method) on numpy arrays";
+  m.attr("__version__") = kVersion;
+
+  py::register_exception<ConfigError>(m, "ConfigError", PyExc_ValueError);
+  py::register_exception<SourceError>(m, "SourceError", PyExc_OSError);
+
+  bindCamera(m);
+  bindParams(m);
+  bindSources(m);
+  bindOdometry(m);
+  bindTrajectory(m);
+  bindMetrics(m);
 }
