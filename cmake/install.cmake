@@ -65,10 +65,6 @@ else()
   message(STATUS "rgbdvo: no manual page (help2man not found: apt-get install help2man)")
 endif()
 
-# config/config.hpp includes the header-only lcm/body_frame.hpp, also in a build without LCM.
-if(NOT TARGET rgbdvo_lcm)
-  list(APPEND rgbdvo_headers lcm/body_frame.hpp)
-endif()
 foreach(h ${rgbdvo_headers})
   get_filename_component(d ${h} DIRECTORY)
   install(FILES ${PROJECT_SOURCE_DIR}/${h} DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/rgbdvo/${d} COMPONENT dev)

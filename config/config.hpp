@@ -9,7 +9,7 @@
 #include "rgbdvo/core/camera.hpp"
 #include "rgbdvo/core/params.hpp"
 
-#include "rgbdvo/lcm/body_frame.hpp"
+#include "rgbdvo/core/body_frame.hpp"
 
 #include <stdexcept>
 #include <string>
@@ -43,7 +43,7 @@ struct RunConfig {
   CameraIntrinsics camera;
   VoParams params = resolveParams(kDefaultParams);  ///< `params:` section, or `params: op2` / a file path
   /// `T_body_camera:` (translation + rpy_deg or quaternion_wxyz): the camera-to-body extrinsic
-  /// applied to the LCM poses (lcm/body_frame.hpp, header-only: no LCM needed here).
+  /// applied to the LCM poses (core/body_frame.hpp).
   Eigen::Isometry3d T_body_camera = opticalToBody();
   // runtime
   int queue_capacity = 4;        ///< frames buffered between capture and VO; full: drop the oldest

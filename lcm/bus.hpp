@@ -12,8 +12,8 @@
 #pragma once
 
 #include "rgbdvo/core/odometry.hpp"
-#include "rgbdvo/lcm/body_frame.hpp"
-#include "rgbdvo/tuner/tuning_event.hpp"
+#include "rgbdvo/core/body_frame.hpp"
+#include "rgbdvo/core/tuning_event.hpp"
 
 #include <array>
 #include <cstdint>
@@ -126,7 +126,7 @@ class LcmPublisher {
   LcmPublisher(const LcmPublisher&) = delete;
   LcmPublisher& operator=(const LcmPublisher&) = delete;
 
-  /// The camera-to-body extrinsic applied to every published pose (lcm/body_frame.hpp); default
+  /// The camera-to-body extrinsic applied to every published pose (core/body_frame.hpp); default
   /// opticalToBody(). pose_t then carries T_local_body (x forward, z up), its vel in the local
   /// frame and its rotation_rate in the body frame (bot_core's conventions); odometry_t's
   /// T_ref_cur becomes the body's relative motion. Call before the first publishFrame.

@@ -5,7 +5,7 @@
 #ifdef RGBDVO_HAVE_LCM  // the whole file: a build with -DRGBDVO_WITH_LCM=OFF has no LCM tests
 #include "fake_source.hpp"
 #include "test_support.hpp"
-#include "lcm/body_frame.hpp"
+#include "core/body_frame.hpp"
 
 #include "rgbdvo/odometry_t.hpp"
 #include "rgbdvo/pose_t.hpp"

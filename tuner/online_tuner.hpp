@@ -39,7 +39,7 @@
 #include "rgbdvo/tuner/pso.hpp"
 #include "rgbdvo/tuner/search_space.hpp"
 #include "rgbdvo/tuner/thread_pool.hpp"
-#include "rgbdvo/tuner/tuning_event.hpp"
+#include "rgbdvo/core/tuning_event.hpp"
 #include "rgbdvo/tuner/window.hpp"
 #include "rgbdvo/tuner/window_evaluator.hpp"
 

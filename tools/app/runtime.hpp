@@ -28,7 +28,7 @@
 #include "rgbdvo/core/odometry.hpp"
 #include "rgbdvo/core/params.hpp"
 #include "rgbdvo/drivers/frame_source.hpp"
-#include "rgbdvo/tuner/tuning_event.hpp"
+#include "rgbdvo/core/tuning_event.hpp"
 
 #include <atomic>
 #include <cstdint>

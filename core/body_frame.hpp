@@ -1,5 +1,5 @@
 /// The body frame of bot_core.pose_t, and the camera-to-body extrinsic that takes rgbdvo's
-/// camera poses there. Header-only, Eigen only (config/ parses the extrinsic without LCM).
+/// camera poses there. Header-only, Eigen only: config/ parses the extrinsic, lcm/ applies it.
 ///
 /// rgbdvo's odometry works in the camera's optical frame (x right, y down, z forward) and its
 /// world is the first camera frame. bot_core.pose_t means the body (x forward, y left, z up) in
