@@ -302,6 +302,53 @@ class Odometry {
   struct DepthEstimate;
   DepthEstimate estimateDepth(const FrameFeatures& cur, const Eigen::Isometry3d& T_world_pred) const;
 
+  // trackKeyframe's steps (core/keyframe_tracker.cpp), on one frame's working state.
+  struct KeyframeStep;
+  /// Detects `s.cur` (when it holds only images and a frame is given), adding the stage times.
+  void ensureDetected(KeyframeStep& s);
+  Reference makeReference(FrameFeatures f, const Eigen::Isometry3d& T_world, std::vector<Eigen::Matrix3d> cov,
+                          std::vector<cv::Mat> pyramid) const;
+  /// A repeated frame gets its result (true); any other is remembered for the next comparison.
+  bool skipRepeatedFrame(KeyframeStep& s);
+  /// The constant-velocity prediction of the frame's pose (and the last frame's time).
+  void predictPose(KeyframeStep& s);
+  /// No keyframe yet, deferred keyframes: the frame is published at the initial pose and its
+  /// detection becomes the first keyframe's job (true when so).
+  bool deferFirstKeyframe(KeyframeStep& s);
+  /// No keyframe yet: the frame becomes the first one (or fails for want of keypoints); true then.
+  bool startFirstKeyframe(KeyframeStep& s);
+  /// The keyframe's points tracked into the frame by optical flow and the motion they give.
+  void trackFlowStep(KeyframeStep& s);
+  /// Detection and matching (against the keyframe, else the previous frame) when flow gave no
+  /// estimate or too few inliers; the better estimate is kept, and its counts go into s.r.
+  void detectAndMatchStep(KeyframeStep& s);
+  /// Matching of the detected frame against the keyframe, then the previous frame.
+  void matchStep(KeyframeStep& s);
+  /// The image gave no motion: depth ICP against the depth reference (true when it succeeded).
+  bool depthIcpStep(KeyframeStep& s);
+  /// No depth either: PnP of the keyframe's points on their flow tracks (true when it succeeded).
+  bool pnpStep(KeyframeStep& s);
+  /// The frame failed: the pose is carried by the prior; after too many failures the frame
+  /// becomes the keyframe.
+  void failFrame(KeyframeStep& s, VoStatus status, std::string why);
+  /// Why the step to T_world_cur is faster than max_speed_m_s allows ("" when it is not).
+  std::string implausible(const KeyframeStep& s, const Eigen::Isometry3d& T_world_cur, int inliers) const;
+  /// Moves f's points to its colour time with the motion from the last tracked frame to T_world_cur.
+  void syncWith(const KeyframeStep& s, const Eigen::Isometry3d& T_world_cur, FrameFeatures* f) const;
+  /// The points re-synchronised with the estimated motion and the estimate refined once more.
+  void resyncAndRefine(KeyframeStep& s);
+  /// The estimate becomes the frame's result.
+  void acceptEstimate(KeyframeStep& s);
+  /// Whether the frame should become a keyframe (too few inliers, an aged keyframe, or the
+  /// previous frame served as the reference).
+  bool wantsKeyframe(const KeyframeStep& s) const;
+  /// The frame chosen as keyframe is adopted keyframe_delay frames later (pending_).
+  void deferKeyframe(KeyframeStep& s);
+  /// The frame becomes the fallback reference and, with new_kf, the keyframe.
+  void updateReferences(KeyframeStep& s, bool new_kf);
+  /// The velocity, the last tracked pose and time move to r's frame; the failure streak ends.
+  void advanceTrackedState(const FrameResult& r, bool forward);
+
   CameraIntrinsics cam_;
   VoParams params_;
   int params_version_ = 0;
