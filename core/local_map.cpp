@@ -18,11 +18,20 @@ double msSince(Clock::time_point t0) {
 Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int* anchors,
                                         std::vector<Reference::Link>* links, StageTimesMs* times) const {
   const VoParams& p = params_;
-  const MapRefs& map = *map_io;
   *anchors = 0;
   links->clear();
-  if (p.map_keyframes <= 0 || map.empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
+  if (p.map_keyframes <= 0 || map_io->empty() || !k.f.has_detection || k.f.size() < p.min_inliers)
     return Eigen::Isometry3d::Identity();
+  // k refined jointly on the points of the earlier keyframes that anchor it.
+  const Eigen::Isometry3d T_joint = refineOnMap(k, *map_io, anchors, links, times);
+  if (*anchors == 0 || p.map_adjust_iterations <= 0 || map_io->size() < 2) return T_joint;
+  // Then the window adjustment over every link among k and the map's keyframes.
+  return adjustWindow(k, T_joint, map_io, times);
+}
+
+Eigen::Isometry3d Odometry::refineOnMap(const Reference& k, const MapRefs& map, int* anchors,
+                                        std::vector<Reference::Link>* links, StageTimesMs* times) const {
+  const VoParams& p = params_;
   // Draws of their own, so that the frame's own stream does not depend on the map.
   std::mt19937_64 rng(frameSeed(p.seed ^ 0x6c6f63616c6d6170ULL, k.f.seq));
   std::vector<Eigen::Vector3d> src, dst;  // k's points, earlier keyframes' points in k's tracked frame
@@ -76,9 +85,8 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
     links->clear();
     return Eigen::Isometry3d::Identity();
   }
-  if (p.map_adjust_iterations <= 0) return rr.T;
-  // The links keep the pairs the joint refinement kept (src was filled link by link, in order).
-  {
+  if (p.map_adjust_iterations > 0) {
+    // The links keep the pairs the joint refinement kept (src was filled link by link, in order).
     std::vector<char> kept(src.size(), 0);
     for (int i : rr.inliers) kept[i] = 1;
     size_t at = 0;
@@ -89,16 +97,21 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
       l.pairs = std::move(in);
     }
   }
-  if (map.size() < 2) return rr.T;
+  return rr.T;
+}
 
-  // Window adjustment: k and the map's keyframes over every link among them, the oldest held.
-  t = Clock::now();
+Eigen::Isometry3d Odometry::adjustWindow(const Reference& k, const Eigen::Isometry3d& T_joint, MapRefs* map_io,
+                                         StageTimesMs* times) const {
+  // k and the map's keyframes over every link among them, the oldest held.
+  const VoParams& p = params_;
+  const MapRefs& map = *map_io;
+  const auto t = Clock::now();
   const int n = static_cast<int>(map.size());
   std::vector<Eigen::Isometry3d> T(n + 1);
   std::vector<char> fixed(n + 1, 0);
   fixed[0] = 1;
   for (int i = 0; i < n; ++i) T[i] = map[i]->T_world;
-  T[n] = orthonormalised(k.T_world * rr.T);
+  T[n] = orthonormalised(k.T_world * T_joint);
   auto nodeOf = [&](uint64_t seq) {
     for (int i = 0; i < n; ++i)
       if (map[i]->f.seq == seq) return i;
@@ -122,7 +135,7 @@ Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int
   const Eigen::Isometry3d T_tracked_anchored = orthonormalised(k.T_world.inverse() * T[n]);
   times->refine += msSince(t);
   if (!T_tracked_anchored.matrix().allFinite() || !(T_tracked_anchored.translation().norm() <= p.map_max_correction_m))
-    return rr.T;
+    return T_joint;
   for (int i = 1; i < n; ++i) {
     auto moved = std::make_shared<Reference>(*map[i]);
     moved->T_world = orthonormalised(T[i]);

@@ -190,6 +190,11 @@ class Odometry {
   /// `grey_ms`: time already spent on `cur` when it holds only images.
   FrameResult processImpl(FrameFeatures cur, double grey_ms, const Frame* frame);
   FrameResult track(FrameFeatures cur, FrameResult r);
+  /// The paper method without a reference: the frame becomes it (or fails for want of keypoints).
+  FrameResult paperFirstFrame(FrameFeatures cur, FrameResult& r);
+  /// The paper method's failed frame: pose held at the reference, which the frame replaces after
+  /// max_failed_streak failures.
+  FrameResult paperFailure(FrameFeatures& cur, FrameResult& r, VoStatus s, std::string why);
   /// `frame` (may be null) lets the keyframe method detect lazily when `cur` holds only images.
   FrameResult trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame);
   /// AKAZE on the frame as process() does it (detect_floor_tau, lastDetection()).
@@ -279,6 +284,14 @@ class Odometry {
   /// adjusted together with k's over every link among them, and `map` gets the moved keyframes.
   Eigen::Isometry3d anchorToMap(const Reference& k, MapRefs* map, int* anchors, std::vector<Reference::Link>* links,
                                 StageTimesMs* times) const;
+  /// anchorToMap's joint refinement: k's pose in its tracked frame fitted to the points of the
+  /// keyframes in `map` that anchor it (identity, no anchors and no links when none does).
+  Eigen::Isometry3d refineOnMap(const Reference& k, const MapRefs& map, int* anchors, std::vector<Reference::Link>* links,
+                                StageTimesMs* times) const;
+  /// anchorToMap's window adjustment: k (at T_joint in its tracked frame) and the map's keyframes
+  /// over every link among them; moved keyframes go into `map`. T_joint when it fails.
+  Eigen::Isometry3d adjustWindow(const Reference& k, const Eigen::Isometry3d& T_joint, MapRefs* map,
+                                 StageTimesMs* times) const;
   /// map_ with the keyframe (when it has keypoints) appended, oldest dropped beyond map_keyframes.
   MapRefs mapWithKeyframe() const;
   /// A deferred keyframe's adoption work: detection (unless pk.f has it), depth sync, covariances

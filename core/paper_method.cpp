@@ -15,6 +15,35 @@ double msSince(Clock::time_point t0) {
 }
 }  // namespace
 
+FrameResult Odometry::paperFirstFrame(FrameFeatures cur, FrameResult& r) {
+  const VoParams& p = params_;
+  if (cur.size() < p.min_inliers) {
+    r.status = VoStatus::kInsufficientFeatures;
+    r.reason = std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers) + " for a reference";
+    return r;
+  }
+  r.status = VoStatus::kFirstFrame;
+  r.ref_seq = cur.seq;
+  r.is_keyframe = true;
+  ref_ = std::move(cur);
+  return r;
+}
+
+FrameResult Odometry::paperFailure(FrameFeatures& cur, FrameResult& r, VoStatus s, std::string why) {
+  const VoParams& p = params_;
+  r.status = s;
+  r.reason = std::move(why);
+  // Pose held at the reference; the reference is kept so the next frame can bridge this one,
+  // unless failures keep coming (then the newest frame with features becomes the reference).
+  if (++failed_streak_ > p.max_failed_streak && cur.size() >= p.min_inliers) {
+    ref_ = std::move(cur);
+    failed_streak_ = 0;
+    r.reference_reset = true;
+    r.is_keyframe = true;
+  }
+  return r;
+}
+
 FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
   const VoParams& p = params_;
   r.n_detected = cur.n_detected;
@@ -22,33 +51,10 @@ FrameResult Odometry::track(FrameFeatures cur, FrameResult r) {
   r.T_ref_cur.setIdentity();
   r.T_world_cur = T_world_ref_;
 
-  if (!ref_) {
-    if (cur.size() < p.min_inliers) {
-      r.status = VoStatus::kInsufficientFeatures;
-      r.reason = std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers) + " for a reference";
-      return r;
-    }
-    r.status = VoStatus::kFirstFrame;
-    r.ref_seq = cur.seq;
-    r.is_keyframe = true;
-    ref_ = std::move(cur);
-    return r;
-  }
+  if (!ref_) return paperFirstFrame(std::move(cur), r);
   r.ref_seq = ref_->seq;
 
-  auto fail = [&](VoStatus s, std::string why) {
-    r.status = s;
-    r.reason = std::move(why);
-    // Pose held at the reference; the reference is kept so the next frame can bridge this one,
-    // unless failures keep coming (then the newest frame with features becomes the reference).
-    if (++failed_streak_ > p.max_failed_streak && cur.size() >= p.min_inliers) {
-      ref_ = std::move(cur);
-      failed_streak_ = 0;
-      r.reference_reset = true;
-      r.is_keyframe = true;
-    }
-    return r;
-  };
+  auto fail = [&](VoStatus s, std::string why) { return paperFailure(cur, r, s, std::move(why)); };
 
   if (cur.size() < p.min_inliers)
     return fail(VoStatus::kInsufficientFeatures, std::to_string(cur.size()) + " keypoints with depth, need " + std::to_string(p.min_inliers));

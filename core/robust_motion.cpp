@@ -260,12 +260,11 @@ Eigen::Matrix<double, 6, 1> motionError(const Eigen::Isometry3d& T_true, const E
   return e;
 }
 
-double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<char>& fixed,
-                   const std::vector<PoseLink>& links, const PoseAdjustOptions& opt) {
-  std::vector<Eigen::Isometry3d>& T = *T_world;
-  const int n = static_cast<int>(T.size());
-  // The gauge: a group of views linked among themselves but to no held view could move as one
-  // body without changing any residual, so the first view of each such group is held too.
+namespace {
+// The views adjustPoses moves, numbered (-1: held; *nv gets their count). The gauge: a group of
+// views linked among themselves but to no held view could move as one body without changing any
+// residual, so the first view of each such group is held too.
+std::vector<int> poseVariables(int n, const std::vector<char>& fixed, const std::vector<PoseLink>& links, int* nv) {
   std::vector<int> root(n);
   for (int i = 0; i < n; ++i) root[i] = i;
   auto find = [&](int i) {
@@ -280,57 +279,72 @@ double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<ch
   for (int i = 0; i < n; ++i)
     if (!group_held[find(i)]) held[i] = group_held[find(i)] = 1;
   std::vector<int> var(n, -1);
-  int nv = 0;
+  *nv = 0;
   for (int i = 0; i < n; ++i)
-    if (!held[i]) var[i] = nv++;
-  // The residual of one pair and its weighted Jacobians, summed into the normal equations.
-  auto sweep = [&](Eigen::MatrixXd* H, Eigen::VectorXd* g) {
-    double s = 0;
-    size_t count = 0;
-    for (const PoseLink& l : links) {
-      const Eigen::Matrix3d Ra = T[l.a].linear(), Rb = T[l.b].linear();
-      const int va = var[l.a], vb = var[l.b];
-      for (const auto& [ia, ib] : l.pairs) {
-        const Eigen::Vector3d& pa = (*l.points_a)[ia];
-        const Eigen::Vector3d& pb = (*l.points_b)[ib];
-        const Eigen::Vector3d r = T[l.a] * pa - T[l.b] * pb;
-        const Eigen::Matrix3d W = (Ra * (*l.cov_a)[ia] * Ra.transpose() + Rb * (*l.cov_b)[ib] * Rb.transpose()).inverse();
-        const double m2 = std::max(r.dot(W * r), 0.0);
-        s += m2;
-        ++count;
-        if (!H) continue;
-        const double m = std::sqrt(m2);
-        const double w = m <= opt.huber_sigma ? 1.0 : opt.huber_sigma / m;
-        // d(T exp(omega, v) p) / d(omega, v) = R [-[p]x, I].
-        auto jac = [](const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
-          Eigen::Matrix<double, 3, 6> J;
-          Eigen::Matrix3d px;
-          px << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0;
-          J.leftCols<3>() = -R * px;
-          J.rightCols<3>() = R;
-          return J;
-        };
-        Eigen::Matrix<double, 3, 6> Ja, Jb;
-        if (va >= 0) Ja = jac(Ra, pa);
-        if (vb >= 0) Jb = -jac(Rb, pb);
-        const Eigen::Matrix3d Ww = w * W;
-        if (va >= 0) {
-          H->block<6, 6>(6 * va, 6 * va) += Ja.transpose() * Ww * Ja;
-          g->segment<6>(6 * va) += Ja.transpose() * Ww * r;
-        }
-        if (vb >= 0) {
-          H->block<6, 6>(6 * vb, 6 * vb) += Jb.transpose() * Ww * Jb;
-          g->segment<6>(6 * vb) += Jb.transpose() * Ww * r;
-        }
-        if (va >= 0 && vb >= 0) {
-          const Eigen::Matrix<double, 6, 6> C = Ja.transpose() * Ww * Jb;
-          H->block<6, 6>(6 * va, 6 * vb) += C;
-          H->block<6, 6>(6 * vb, 6 * va) += C.transpose();
-        }
+    if (!held[i]) var[i] = (*nv)++;
+  return var;
+}
+
+// d(T exp(omega, v) p) / d(omega, v) = R [-[p]x, I].
+Eigen::Matrix<double, 3, 6> poseJacobian(const Eigen::Matrix3d& R, const Eigen::Vector3d& p) {
+  Eigen::Matrix<double, 3, 6> J;
+  Eigen::Matrix3d px;
+  px << 0, -p.z(), p.y(), p.z(), 0, -p.x(), -p.y(), p.x(), 0;
+  J.leftCols<3>() = -R * px;
+  J.rightCols<3>() = R;
+  return J;
+}
+
+// The residual of every pair and, with H and g, its weighted Jacobians summed into the normal
+// equations; returns the RMS Mahalanobis residual.
+double poseSweep(const std::vector<Eigen::Isometry3d>& T, const std::vector<int>& var, const std::vector<PoseLink>& links,
+                 double huber_sigma, Eigen::MatrixXd* H, Eigen::VectorXd* g) {
+  double s = 0;
+  size_t count = 0;
+  for (const PoseLink& l : links) {
+    const Eigen::Matrix3d Ra = T[l.a].linear(), Rb = T[l.b].linear();
+    const int va = var[l.a], vb = var[l.b];
+    for (const auto& [ia, ib] : l.pairs) {
+      const Eigen::Vector3d& pa = (*l.points_a)[ia];
+      const Eigen::Vector3d& pb = (*l.points_b)[ib];
+      const Eigen::Vector3d r = T[l.a] * pa - T[l.b] * pb;
+      const Eigen::Matrix3d W = (Ra * (*l.cov_a)[ia] * Ra.transpose() + Rb * (*l.cov_b)[ib] * Rb.transpose()).inverse();
+      const double m2 = std::max(r.dot(W * r), 0.0);
+      s += m2;
+      ++count;
+      if (!H) continue;
+      const double m = std::sqrt(m2);
+      const double w = m <= huber_sigma ? 1.0 : huber_sigma / m;
+      Eigen::Matrix<double, 3, 6> Ja, Jb;
+      if (va >= 0) Ja = poseJacobian(Ra, pa);
+      if (vb >= 0) Jb = -poseJacobian(Rb, pb);
+      const Eigen::Matrix3d Ww = w * W;
+      if (va >= 0) {
+        H->block<6, 6>(6 * va, 6 * va) += Ja.transpose() * Ww * Ja;
+        g->segment<6>(6 * va) += Ja.transpose() * Ww * r;
+      }
+      if (vb >= 0) {
+        H->block<6, 6>(6 * vb, 6 * vb) += Jb.transpose() * Ww * Jb;
+        g->segment<6>(6 * vb) += Jb.transpose() * Ww * r;
+      }
+      if (va >= 0 && vb >= 0) {
+        const Eigen::Matrix<double, 6, 6> C = Ja.transpose() * Ww * Jb;
+        H->block<6, 6>(6 * va, 6 * vb) += C;
+        H->block<6, 6>(6 * vb, 6 * va) += C.transpose();
       }
     }
-    return count ? std::sqrt(s / static_cast<double>(count)) : 0.0;
-  };
+  }
+  return count ? std::sqrt(s / static_cast<double>(count)) : 0.0;
+}
+}  // namespace
+
+double adjustPoses(std::vector<Eigen::Isometry3d>* T_world, const std::vector<char>& fixed,
+                   const std::vector<PoseLink>& links, const PoseAdjustOptions& opt) {
+  std::vector<Eigen::Isometry3d>& T = *T_world;
+  const int n = static_cast<int>(T.size());
+  int nv = 0;
+  const std::vector<int> var = poseVariables(n, fixed, links, &nv);
+  auto sweep = [&](Eigen::MatrixXd* H, Eigen::VectorXd* g) { return poseSweep(T, var, links, opt.huber_sigma, H, g); };
   if (nv == 0) return sweep(nullptr, nullptr);
   for (int it = 0; it < opt.iterations; ++it) {
     Eigen::MatrixXd H = Eigen::MatrixXd::Zero(6 * nv, 6 * nv);
