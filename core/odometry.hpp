@@ -190,6 +190,11 @@ class Odometry {
   /// `grey_ms`: time already spent on `cur` when it holds only images.
   FrameResult processImpl(FrameFeatures cur, double grey_ms, const Frame* frame);
   FrameResult track(FrameFeatures cur, FrameResult r);
+  /// The paper method without a reference: the frame becomes it (or fails for want of keypoints).
+  FrameResult paperFirstFrame(FrameFeatures cur, FrameResult& r);
+  /// The paper method's failed frame: pose held at the reference, which the frame replaces after
+  /// max_failed_streak failures.
+  FrameResult paperFailure(FrameFeatures& cur, FrameResult& r, VoStatus s, std::string why);
   /// `frame` (may be null) lets the keyframe method detect lazily when `cur` holds only images.
   FrameResult trackKeyframe(FrameFeatures cur, FrameResult r, const Frame* frame);
   /// AKAZE on the frame as process() does it (detect_floor_tau, lastDetection()).
@@ -279,6 +284,14 @@ class Odometry {
   /// adjusted together with k's over every link among them, and `map` gets the moved keyframes.
   Eigen::Isometry3d anchorToMap(const Reference& k, MapRefs* map, int* anchors, std::vector<Reference::Link>* links,
                                 StageTimesMs* times) const;
+  /// anchorToMap's joint refinement: k's pose in its tracked frame fitted to the points of the
+  /// keyframes in `map` that anchor it (identity, no anchors and no links when none does).
+  Eigen::Isometry3d refineOnMap(const Reference& k, const MapRefs& map, int* anchors, std::vector<Reference::Link>* links,
+                                StageTimesMs* times) const;
+  /// anchorToMap's window adjustment: k (at T_joint in its tracked frame) and the map's keyframes
+  /// over every link among them; moved keyframes go into `map`. T_joint when it fails.
+  Eigen::Isometry3d adjustWindow(const Reference& k, const Eigen::Isometry3d& T_joint, MapRefs* map,
+                                 StageTimesMs* times) const;
   /// map_ with the keyframe (when it has keypoints) appended, oldest dropped beyond map_keyframes.
   MapRefs mapWithKeyframe() const;
   /// A deferred keyframe's adoption work: detection (unless pk.f has it), depth sync, covariances
@@ -301,6 +314,53 @@ class Odometry {
   /// Depth ICP of `cur` against depth_ref_, from the prediction; T_world of the result in *T_world.
   struct DepthEstimate;
   DepthEstimate estimateDepth(const FrameFeatures& cur, const Eigen::Isometry3d& T_world_pred) const;
+
+  // trackKeyframe's steps (core/keyframe_tracker.cpp), on one frame's working state.
+  struct KeyframeStep;
+  /// Detects `s.cur` (when it holds only images and a frame is given), adding the stage times.
+  void ensureDetected(KeyframeStep& s);
+  Reference makeReference(FrameFeatures f, const Eigen::Isometry3d& T_world, std::vector<Eigen::Matrix3d> cov,
+                          std::vector<cv::Mat> pyramid) const;
+  /// A repeated frame gets its result (true); any other is remembered for the next comparison.
+  bool skipRepeatedFrame(KeyframeStep& s);
+  /// The constant-velocity prediction of the frame's pose (and the last frame's time).
+  void predictPose(KeyframeStep& s);
+  /// No keyframe yet, deferred keyframes: the frame is published at the initial pose and its
+  /// detection becomes the first keyframe's job (true when so).
+  bool deferFirstKeyframe(KeyframeStep& s);
+  /// No keyframe yet: the frame becomes the first one (or fails for want of keypoints); true then.
+  bool startFirstKeyframe(KeyframeStep& s);
+  /// The keyframe's points tracked into the frame by optical flow and the motion they give.
+  void trackFlowStep(KeyframeStep& s);
+  /// Detection and matching (against the keyframe, else the previous frame) when flow gave no
+  /// estimate or too few inliers; the better estimate is kept, and its counts go into s.r.
+  void detectAndMatchStep(KeyframeStep& s);
+  /// Matching of the detected frame against the keyframe, then the previous frame.
+  void matchStep(KeyframeStep& s);
+  /// The image gave no motion: depth ICP against the depth reference (true when it succeeded).
+  bool depthIcpStep(KeyframeStep& s);
+  /// No depth either: PnP of the keyframe's points on their flow tracks (true when it succeeded).
+  bool pnpStep(KeyframeStep& s);
+  /// The frame failed: the pose is carried by the prior; after too many failures the frame
+  /// becomes the keyframe.
+  void failFrame(KeyframeStep& s, VoStatus status, std::string why);
+  /// Why the step to T_world_cur is faster than max_speed_m_s allows ("" when it is not).
+  std::string implausible(const KeyframeStep& s, const Eigen::Isometry3d& T_world_cur, int inliers) const;
+  /// Moves f's points to its colour time with the motion from the last tracked frame to T_world_cur.
+  void syncWith(const KeyframeStep& s, const Eigen::Isometry3d& T_world_cur, FrameFeatures* f) const;
+  /// The points re-synchronised with the estimated motion and the estimate refined once more.
+  void resyncAndRefine(KeyframeStep& s);
+  /// The estimate becomes the frame's result.
+  void acceptEstimate(KeyframeStep& s);
+  /// Whether the frame should become a keyframe (too few inliers, an aged keyframe, or the
+  /// previous frame served as the reference).
+  bool wantsKeyframe(const KeyframeStep& s) const;
+  /// The frame chosen as keyframe is adopted keyframe_delay frames later (pending_).
+  void deferKeyframe(KeyframeStep& s);
+  /// The frame becomes the fallback reference and, with new_kf, the keyframe.
+  void updateReferences(KeyframeStep& s, bool new_kf);
+  /// The velocity, the last tracked pose and time move to r's frame; the failure streak ends.
+  void advanceTrackedState(const FrameResult& r, bool forward);
 
   CameraIntrinsics cam_;
   VoParams params_;
