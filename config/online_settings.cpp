@@ -32,6 +32,7 @@ const std::vector<OnlineSettingSpec>& onlineSettingTable() {
       {"swap_reserve_ms", "ms", -1, 600000, &S::swap_reserve_ms, "time kept for the swap at the end of the budget (< 0: p90 of recent frame times)"},
       {"prewarm_tables", "", 0, 1, &S::prewarm_tables, "build consecutive frames' distance tables between jobs"},
       {"apply", "", 0, 1, &S::apply, "false = dry run: jobs run and report, nothing is handed to the VO"},
+      {"trim_heap", "", 0, 1, &S::trim_heap, "after each job, return the allocator's free pages to the system (malloc_trim)"},
       {"apply_early", "", 0, 1, &S::apply_early, "hand the first improving best to the VO at once, then refine it"},
       {"restore", "", 0, 1, &S::restore, "check the off-line parameters again when the scene is rich"},
       {"restore_survivors", "", 0, 100000, &S::restore_survivors, "a rich frame for the restore check has at least this many survivors"},

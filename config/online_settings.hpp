@@ -53,6 +53,10 @@ struct OnlineTunerSettings {
   /// false = dry run: jobs run and publish their events, but nothing is handed to the VO (to
   /// watch what the tuner would do, and to measure its load on unchanged parameters).
   bool apply = true;
+  /// After each job, give the allocator's free pages back to the system (glibc malloc_trim, on
+  /// the job's thread): a job's images and tables are freed into malloc's arenas, which keep
+  /// the pages resident, so without it RSS creeps up with the jobs while the heap in use is flat.
+  bool trim_heap = true;
   /// Hand a candidate to the VO as soon as it is scored and passes the apply rule (min_gain and,
   /// for the self-supervised fitness, min_shortfall_gain) while the latest frame is still short
   /// of trigger_survivors, then go on searching; at the end the final best replaces it when it differs. Every frame the job

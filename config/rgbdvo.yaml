@@ -46,6 +46,7 @@ online_tuner:
   swap_reserve_ms: -1           # time kept for the swap at the end of the budget; < 0: p90 of recent frame times
   prewarm_tables: true          # between jobs, build consecutive frames' distance tables on the tuner thread
   apply: true                   # false: dry run (jobs run and report; nothing is handed to the VO)
+  trim_heap: true               # after each job, return the allocator's free pages to the system
   restore: true                 # when the scene is rich again, check whether the off-line parameters do
   restore_survivors: 500        # ... after restore_frames frames in a row with at least this many survivors
   restore_frames: 4             # (left out: min(4, window))

@@ -1,4 +1,5 @@
 #include "core/features.hpp"
+#include "core/stopwatch.hpp"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
@@ -16,9 +17,6 @@ namespace rgbdvo {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 constexpr int kWords = 8;  // 64 bytes >= AKAZE's 61-byte MLDB descriptor
 

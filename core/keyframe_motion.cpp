@@ -1,6 +1,7 @@
 // The keyframe method's motion estimates: point covariances, depth synchronisation, MSAC and
 // noise-weighted refinement on matched or tracked pairs, optical-flow tracking and PnP.
 #include "core/odometry.hpp"
+#include "core/stopwatch.hpp"
 
 #include "core/kabsch.hpp"
 #include "core/robust_motion.hpp"
@@ -18,9 +19,6 @@ using Clock = std::chrono::steady_clock;
 // last tracked frame (1 sigma; a hand-held camera's), m/s and rad/s.
 constexpr double kCarriedSpeed = 0.5;
 constexpr double kCarriedRate = 1.0;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 // PnP fallback (frames without depth): RANSAC iterations, reprojection bound, pixels, and the
 // tracks that must agree (at least this many, and this fraction of them).
 constexpr int kPnpIterations = 100;

@@ -1,5 +1,6 @@
 // The keyframe method's per-frame tracking (trackKeyframe) and its fallbacks (depth ICP, PnP).
 #include "core/odometry.hpp"
+#include "core/stopwatch.hpp"
 
 #include "core/depth_icp.hpp"
 #include "core/robust_motion.hpp"
@@ -12,9 +13,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 }  // namespace
 
 struct Odometry::DepthEstimate {

@@ -1,5 +1,6 @@
 // The keyframe method's local map: anchoring a new keyframe to the earlier ones and the window adjustment.
 #include "core/odometry.hpp"
+#include "core/stopwatch.hpp"
 
 #include "core/robust_motion.hpp"
 
@@ -10,9 +11,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 }  // namespace
 
 Eigen::Isometry3d Odometry::anchorToMap(const Reference& k, MapRefs* map_io, int* anchors,

@@ -1,5 +1,6 @@
 // Odometry facade: construction, parameters, reset, process() and the detection it runs.
 #include "core/odometry.hpp"
+#include "core/stopwatch.hpp"
 
 #include <opencv2/imgproc.hpp>
 
@@ -10,9 +11,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 }  // namespace
 
 const char* toString(VoStatus s) {

@@ -1,5 +1,6 @@
 // The paper's method (VoParams::method paper): frame-to-frame matching, two RANSAC loops, Kabsch.
 #include "core/odometry.hpp"
+#include "core/stopwatch.hpp"
 
 #include "core/kabsch.hpp"
 
@@ -10,9 +11,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 }  // namespace
 
 FrameResult Odometry::paperFirstFrame(FrameFeatures cur, FrameResult& r) {

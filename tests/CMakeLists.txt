@@ -45,6 +45,9 @@ add_test(NAME test_names_unsplit
 find_program(RGBDVO_PYTHON3 python3)
 if(RGBDVO_PYTHON3)
   add_test(NAME architecture_diagram COMMAND ${RGBDVO_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_arch.py ${PROJECT_SOURCE_DIR})
+  # The size limits of the libraries and CLIs: no function over 120 lines, at most 6 over 80, no
+  # core/ file over 600 lines (tools/check_size.py; --list 80 names the long ones).
+  add_test(NAME code_size_limits COMMAND ${RGBDVO_PYTHON3} ${PROJECT_SOURCE_DIR}/tools/check_size.py ${PROJECT_SOURCE_DIR})
 endif()
 
 # Covariance consistency on a short render of the scenario the renderer's cov_scale (0.16) was

@@ -3,6 +3,10 @@
 #include "tuner/job_outcome.hpp"
 #include "tuner/pso.hpp"
 
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <cmath>
 #include <condition_variable>
@@ -615,6 +619,9 @@ void OnlineTuner::runJob(const Job& job) {
   rec.duration_ms = msBetween(job.trigger_time, Clock::now());
   if (rec.aborted) abortJob(job, std::move(rec));
   else finishJob(job, std::move(rec), to_apply);
+#ifdef __GLIBC__
+  if (opt_.trim_heap) ::malloc_trim(0);
+#endif
 }
 
 JobRecord OnlineTuner::startRecord(const Job& job, Clock::time_point t_start) const {

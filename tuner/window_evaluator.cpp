@@ -1,4 +1,5 @@
 #include "tuner/window_evaluator.hpp"
+#include "core/stopwatch.hpp"
 
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
@@ -14,9 +15,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 std::string keyText(const AkazeKey& k) {
   return "akaze_octaves " + std::to_string(k[0]) + ", akaze_sublevels " + std::to_string(k[1]) +
          ", akaze_diffusivity " + std::to_string(k[2]) + ", akaze_decimate " + std::to_string(k[3]);

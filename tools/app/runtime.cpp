@@ -1,4 +1,5 @@
 #include "tools/app/runtime.hpp"
+#include "core/stopwatch.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -17,9 +18,6 @@ namespace rgbdvo {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 // Timing samples kept for the summary: beyond this, reservoir sampling keeps the memory of a
 // long live run flat while the medians stay representative.
 constexpr size_t kMaxTimingSamples = 20000;

@@ -13,6 +13,7 @@
 // ranges, before --every decimates. Perturbations of one variant are applied in a fixed order:
 // freeze, depth-zero, dim, flash, blur.
 #include "config/config.hpp"
+#include "core/stopwatch.hpp"
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
 #include "core/trajectory.hpp"
@@ -72,7 +73,6 @@ const char* kUsage =
     "                       (source frame index, status, keyframe, reason): VARIANT__sSEED.status.txt\n";
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double median(std::vector<double> v) {

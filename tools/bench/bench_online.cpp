@@ -25,6 +25,7 @@
 //       [--budget-ms 1000] [--knob none|sublevels|diffusivity|octaves] [--cv-threads N]
 //       [--fitness self|rpe] [--trigger 50] [--cooldown-s 2] [--nice 5]
 #include "config/config.hpp"
+#include "core/stopwatch.hpp"
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
 #include "core/trajectory.hpp"
@@ -62,7 +63,6 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 
-double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
 double quant(std::vector<double> v, double q) {
   if (v.empty()) return std::nan("");

@@ -18,6 +18,7 @@
 // Synthetic sequences are rendered once into --synth-cache (default $RGBDVO_SYNTH_CACHE, else
 // /work/synth) as TUM folders named SCENARIO-fFRAMES-sSEED, and replayed from there.
 #include "config/config.hpp"
+#include "core/stopwatch.hpp"
 #include "core/metrics.hpp"
 #include "core/odometry.hpp"
 #include "core/trajectory.hpp"
@@ -76,7 +77,6 @@ const char* kUsage =
     "  --render-only     render the synthetic sequences of --sequences into --synth-cache (when absent), print their folders, exit\n";
 
 using Clock = std::chrono::steady_clock;
-double msSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 const double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 double median(std::vector<double> v) {

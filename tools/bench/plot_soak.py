@@ -33,6 +33,7 @@ def main():
     ax.plot(t, col("rss_mib"), "k-", label="RSS")
     ax.plot(t, col("heap_used_mib"), "b-", label="malloc heap in use")
     ax.plot(t, col("heap_free_mib"), "r-", label="malloc heap free, kept by the allocator")
+    ax.plot(t, [u + f for u, f in zip(col("heap_used_mib"), col("heap_free_mib"))], "c-", label="malloc arenas (in use + free)")
     ax.set_ylabel("MiB")
     ax.grid(alpha=0.3)
     ax.set_title(a.title)
