@@ -427,6 +427,7 @@ bool LcmPublisher::publishFrame(const FrameResult& r, uint64_t dropped_frames, u
 
   rgbdvo::odometry_t& o = it.odom;
   o.utime = stamp;
+  o.device_utime = r.utime;
   o.seq = static_cast<int64_t>(r.seq);
   o.ref_seq = static_cast<int64_t>(r.ref_seq);
   o.status = static_cast<int8_t>(r.status);

@@ -138,28 +138,39 @@ WireCheck check(const void* data, size_t size, const rgbdvo::odometry_t*) {
     w.fixed("params_version", kI32);
     w.fixed("covariance_valid", kBool);
     w.fixed("covariance", kF64, 36);
+    w.fixed("device_utime", kI64);
   });
 }
 
 WireCheck decodeChecked(const void* data, size_t size, rgbdvo::odometry_t& msg) {
-  // An odometry_t from before covariance_valid and covariance were appended: the same fields
-  // (all fixed-size, kBeforeCovarianceSize bytes) under another fingerprint. Decoded as the
-  // current type with the appended fields zero (covariance_valid false).
-  constexpr uint64_t kBeforeCovariance = 0x1b505cace1f67883ULL;
-  constexpr size_t kBeforeCovarianceSize = 187;
+  // Earlier odometry_t versions: the current fields up to a point (all fixed-size), under
+  // another fingerprint. Decoded as the current type with the fields appended since then zero.
+  struct Earlier {
+    uint64_t fingerprint;
+    size_t size;
+    const char* what;
+  };
+  static constexpr Earlier kEarlier[] = {
+      {0x1b505cace1f67883ULL, 187, "odometry_t from before the covariance fields"},
+      {0x8c9ae8aee275d8c6ULL, 187 + kBool + 36 * kF64, "odometry_t from before device_utime"},
+  };
+  constexpr size_t kCurrentSize = 187 + kBool + 36 * kF64 + kI64;
   const auto* p = static_cast<const uint8_t*>(data);
   uint64_t fp = 0;
   if (size >= 8)
     for (int i = 0; i < 8; ++i) fp = (fp << 8) | p[i];
-  if (fp != kBeforeCovariance) return decodeChecked<rgbdvo::odometry_t>(data, size, msg);
-  std::vector<uint8_t> buf(p, p + std::min(size, kBeforeCovarianceSize));
-  const uint64_t now = static_cast<uint64_t>(rgbdvo::odometry_t::getHash());
-  for (int i = 0; i < 8; ++i) buf[i] = static_cast<uint8_t>(now >> (8 * (7 - i)));
-  if (buf.size() == kBeforeCovarianceSize) buf.resize(kBeforeCovarianceSize + kBool + 36 * kF64, 0);
-  WireCheck c = decodeChecked<rgbdvo::odometry_t>(buf.data(), buf.size(), msg);
-  if (!c.ok) c.why = "odometry_t from before the covariance fields: " + c.why;
-  else c.size = kBeforeCovarianceSize;
-  return c;
+  for (const Earlier& e : kEarlier) {
+    if (fp != e.fingerprint) continue;
+    std::vector<uint8_t> buf(p, p + std::min(size, e.size));
+    const uint64_t now = static_cast<uint64_t>(rgbdvo::odometry_t::getHash());
+    for (int i = 0; i < 8; ++i) buf[i] = static_cast<uint8_t>(now >> (8 * (7 - i)));
+    if (buf.size() == e.size) buf.resize(kCurrentSize, 0);
+    WireCheck c = decodeChecked<rgbdvo::odometry_t>(buf.data(), buf.size(), msg);
+    if (!c.ok) c.why = std::string(e.what) + ": " + c.why;
+    else c.size = e.size;
+    return c;
+  }
+  return decodeChecked<rgbdvo::odometry_t>(data, size, msg);
 }
 
 WireCheck check(const void* data, size_t size, const rgbdvo::tuning_event_t*) {

@@ -228,7 +228,7 @@ TEST_CASE("odometry_t carries the frame's covariance in the body frame, and an o
   m.covariance_valid = true;
   std::vector<uint8_t> bytes(static_cast<size_t>(m.getEncodedSize()));
   REQUIRE(m.encode(bytes.data(), 0, static_cast<int>(bytes.size())) == static_cast<int>(bytes.size()));
-  bytes.resize(bytes.size() - 1 - 36 * 8);
+  bytes.resize(bytes.size() - 1 - 36 * 8 - 8);  // less covariance_valid, covariance, device_utime
   const uint64_t before = 0x1b505cace1f67883ULL;
   for (int i = 0; i < 8; ++i) bytes[i] = static_cast<uint8_t>(before >> (8 * (7 - i)));
   CHECK_FALSE(lcmwire::checkWire<rgbdvo::odometry_t>(bytes.data(), bytes.size()).ok);
@@ -248,9 +248,28 @@ TEST_CASE("odometry_t carries the frame's covariance in the body frame, and an o
   const lcmwire::WireCheck bad = lcmwire::decodeChecked(bytes.data(), bytes.size(), back);
   CHECK_FALSE(bad.ok);
   CHECK_THAT(bad.why, Catch::Contains("before the covariance"));
+
+  // An odometry_t from before device_utime (with the covariance): decoded with device_utime 0.
+  m.device_utime = 77;
+  m.covariance[7] = 0.5;
+  std::vector<uint8_t> v2(static_cast<size_t>(m.getEncodedSize()));
+  REQUIRE(m.encode(v2.data(), 0, static_cast<int>(v2.size())) == static_cast<int>(v2.size()));
+  v2.resize(v2.size() - 8);
+  const uint64_t before_device = 0x8c9ae8aee275d8c6ULL;
+  for (int i = 0; i < 8; ++i) v2[i] = static_cast<uint8_t>(before_device >> (8 * (7 - i)));
+  rgbdvo::odometry_t back2{};
+  back2.device_utime = 5;
+  const lcmwire::WireCheck c2 = lcmwire::decodeChecked(v2.data(), v2.size(), back2);
+  INFO(c2.why);
+  REQUIRE(c2.ok);
+  CHECK(c2.size == v2.size());
+  CHECK(back2.utime == 42);
+  CHECK(back2.covariance_valid);
+  CHECK(back2.covariance[7] == 0.5);
+  CHECK(back2.device_utime == 0);
 }
 
-TEST_CASE("With setHostUtime, pose_t and odometry_t carry the host's receipt time, the rates stay on the capture clock") {
+TEST_CASE("With setHostUtime, pose_t and odometry_t carry the host's receipt time, odometry_t the device stamp beside it, the rates stay on the capture clock") {
   auto bus = LcmBus::open("memq://");
   std::vector<rgbdvo::pose_t> poses;
   std::vector<rgbdvo::odometry_t> odos;
@@ -282,7 +301,9 @@ TEST_CASE("With setHostUtime, pose_t and odometry_t carry the host's receipt tim
   CHECK(poses[0].utime == 1'700'000'000'000'000);
   CHECK(poses[1].utime == 1'700'000'000'130'000);
   CHECK(odos[1].utime == poses[1].utime);
+  CHECK(odos[1].device_utime == 100000);       // the device's stamp kept alongside the host's
   CHECK(poses[2].utime == 200000);             // no receipt time: the capture time
+  CHECK(odos[2].device_utime == 200000);
   CHECK(poses[1].vel[0] == Approx(1.0));       // 0.1 m in the capture clock's 0.1 s, not the receipt's 0.13 s
 }
 

@@ -34,16 +34,20 @@ STATUS = {0: "SUCCESS", 1: "FIRST_FRAME", 2: "INSUFFICIENT_FEATURES", 3: "INSUFF
           4: "RANSAC_FAILED", 5: "BAD_FRAME", 6: "REPEATED_FRAME"}
 KIND = {0: "STARTED", 1: "NEW_BEST", 2: "FINISHED", 3: "ABORTED"}
 
-# odometry_t before covariance_valid and covariance[36] were appended: its fingerprint and its
-# (fixed) size. Such a message is decoded as the current type with no covariance, as the C++
-# listener does (lcm/wire_check.cpp).
-ODOMETRY_BEFORE_COVARIANCE = bytes.fromhex("1b505cace1f67883")
-ODOMETRY_BEFORE_COVARIANCE_SIZE = 187
+# Earlier odometry_t versions: fingerprint, (fixed) size, and the bytes of the fields appended
+# since (covariance_valid + covariance[36], then device_utime). Such a message is decoded as the
+# current type with those fields zero, as the C++ listener does (lcm/wire_check.cpp).
+ODOMETRY_EARLIER = [
+    (bytes.fromhex("1b505cace1f67883"), 187, 1 + 36 * 8 + 8),  # before the covariance fields
+    (bytes.fromhex("8c9ae8aee275d8c6"), 187 + 1 + 36 * 8, 8),  # before device_utime
+]
 
 
 def decode_odometry(odometry_t, data):
-    if data[:8] == ODOMETRY_BEFORE_COVARIANCE and len(data) == ODOMETRY_BEFORE_COVARIANCE_SIZE:
-        data = odometry_t._get_packed_fingerprint() + data[8:] + bytes(1 + 36 * 8)
+    for fingerprint, size, appended in ODOMETRY_EARLIER:
+        if data[:8] == fingerprint and len(data) == size:
+            data = odometry_t._get_packed_fingerprint() + data[8:] + bytes(appended)
+            break
     return odometry_t.decode(data)
 
 
