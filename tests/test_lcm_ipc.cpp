@@ -37,7 +37,10 @@ bool haveUnshare() {
 // Runs `body` (sh) inside a private network namespace with loopback multicast. $U is the URL.
 Cmd inNamespace(const std::filesystem::path& dir, const std::string& body) {
   const auto script = dir / "ns.sh";
-  std::ofstream(script) << "set -e\nip link set lo up\nip route add 224.0.0.0/4 dev lo\n"
+  std::ofstream(script) << "set -e\n"
+                        // Fail-safe: only lo exists in the namespace unshare -rn made.
+                        << "[ \"$(ip -o link show | wc -l)\" -eq 1 ] || { echo 'not in a private network namespace: refusing udpm' >&2; exit 98; }\n"
+                        << "ip link set lo up\nip route add 224.0.0.0/4 dev lo\n"
                         << "U='udpm://239.255.76.67:7667?ttl=0'\n"
                         << "BIN='" << RGBDVO_BIN_DIR << "'\n"
                         // Wait until a listener has printed its "listening on" line.

@@ -197,6 +197,10 @@ Cmd signalRun(const fs::path& dir, const std::string& run, const std::string& wh
 const std::string kWaitForHandler =
     "i=0; while [ $i -lt 2000 ]; do m=$(awk \"/^SigCgt/{print \\$2}\" /proc/$p/status 2>/dev/null); "
     "[ -n \"$m\" ] && [ $(( 0x$m & 0x4000 )) -ne 0 ] && break; i=$((i+1)); sleep 0.005; done";
+// Shell code, first line of every udpm script: only lo exists in the namespace `unshare -rn`
+// made; anywhere else the script stops before any route or multicast join.
+const std::string kOnlyLoopback =
+    "[ \"$(ip -o link show | wc -l)\" -eq 1 ] || { echo 'not in a private network namespace: refusing udpm' >&2; exit 98; }\n";
 }  // namespace
 
 TEST_CASE("SIGHUP stops a run like SIGTERM: exit 0 and whole outputs", "[safety][signals]") {
@@ -268,7 +272,7 @@ TEST_CASE("listen on udpm stops on SIGTERM or SIGINT with its summary and exit 0
     // Inside a private network namespace with a multicast route on lo; the signal comes once
     // the handler is installed and LCM waits in select().
     writeFile(dir / "listen.sh",
-              "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
+              kOnlyLoopback + "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
                   " listen --quiet --lcm udpm://239.255.76.67:7667?ttl=0 > " + (dir / "out.txt").string() +
                   " 2>&1 & p=$!\n" + kWaitForHandler + "\nsleep 0.5; kill -" + sig + " $p; wait $p; echo $? > " +
                   (dir / "rc").string() + "\n");
@@ -292,7 +296,7 @@ TEST_CASE("Losing the LCM network mid-run is logged when it starts and when it r
   writeSmallTumFolder(dir / "tum", 90);
   // 90 frames at 30 Hz: the multicast route goes away once 10 poses are written (LCM is then
   // publishing) and comes back 0.6 s later, with frames still to come.
-  writeFile(dir / "run.sh", "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
+  writeFile(dir / "run.sh", kOnlyLoopback + "ip link set lo up && ip route add 224.0.0.0/4 dev lo || exit 99\n" + exe() +
                                 " run --quiet --realtime --source tum:" + (dir / "tum").string() + " --trajectory " +
                                 (dir / "t.txt").string() + " --lcm udpm://239.255.76.67:7667?ttl=0 > " +
                                 (dir / "out.txt").string() + " 2>&1 & p=$!\n"

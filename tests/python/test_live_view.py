@@ -130,6 +130,9 @@ class RunLogView(unittest.TestCase):
 # namespace, on its loopback with the multicast route; set -e stops it if the route fails.
 LIVE_SCRIPT = r"""
 set -e
+# Fail-safe: only lo exists in the namespace unshare -rn made; anywhere else, stop before any
+# route or multicast join.
+[ "$(ip -o link show | wc -l)" -eq 1 ] || { echo "not in a private network namespace (interfaces other than lo): refusing udpm" >&2; exit 98; }
 ip link set lo up && ip route add 224.0.0.0/4 dev lo
 URL='udpm://239.255.76.67:7667?ttl=0'
 cd "$D"
